@@ -1,0 +1,21 @@
+//! The inertial core of vimu: SI units throughout (rad, rad/s, m/s², m, s).
+//!
+//! Frames: navigation frame NED, body frame forward-right-down, Earth frame ECEF, geodetic
+//! coordinates on WGS84. Attitude is body-to-navigation (see [`attitude`] for the exact
+//! quaternion and Euler conventions).
+//!
+//! * [`earth`]: WGS84 constants, normal gravity, radii, Earth and transport rate,
+//!   geodetic/ECEF/NED/ENU conversions and local tangent-plane offsets.
+//! * [`attitude`]: quaternion, DCM, yaw-pitch-roll, rotation vector, angle wrapping.
+//! * [`imu`]: rate and increment samples and series.
+//! * [`mech`]: the two-sample strapdown mechanization (KF-GINS class) and [`NavState`].
+
+pub mod attitude;
+pub mod earth;
+pub mod imu;
+pub mod mech;
+
+pub use attitude::Euler;
+pub use earth::{EarthError, Geodetic};
+pub use imu::{ImuError, ImuSeries, IncrementSample, RateSample};
+pub use mech::{MechError, Mechanizer, NavState, mechanize_step};
