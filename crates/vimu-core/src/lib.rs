@@ -9,13 +9,21 @@
 //! * [`attitude`]: quaternion, DCM, yaw-pitch-roll, rotation vector, angle wrapping.
 //! * [`imu`]: rate and increment samples and series.
 //! * [`mech`]: the two-sample strapdown mechanization (KF-GINS class) and [`NavState`].
+//! * [`traj`]: the [`Trajectory`] trait, analytic and spline (dense-sample) trajectories, and
+//!   exact ideal IMU increments from them.
 
 pub mod attitude;
 pub mod earth;
 pub mod imu;
 pub mod mech;
+pub mod traj;
 
 pub use attitude::Euler;
 pub use earth::{EarthError, Geodetic};
 pub use imu::{ImuError, ImuSeries, IncrementSample, RateSample};
 pub use mech::{MechError, Mechanizer, NavState, mechanize_step};
+pub use traj::{
+    AnalyticTrajectory, Curvilinear, LocalPoseSample, MeridianCruise, PoseSample, Quadrature,
+    Signal, SplineTrajectory, Trajectory, TrajectoryError, TrajectoryPoint, Turntable,
+    ideal_increments, integrate_rates, uniform_times,
+};
