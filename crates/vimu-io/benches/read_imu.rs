@@ -1,0 +1,36 @@
+//! Reading speed: one hour of 200 Hz IMU (720,000 rows) in the sequence CSV format, and the
+//! same through the generic text reader.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use vimu_core::ImuSeries;
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+fn hour_of_200hz() -> ImuSeries {
+    ImuSeries::Rates(common::rates(720_000))
+}
+
+fn bench(c: &mut Criterion) {
+    let dir = std::env::temp_dir().join(format!("vimu-io-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("imu_lowcost.csv");
+    let series = hour_of_200hz();
+    vimu_io::write_imu(&path, &series).unwrap();
+    let mut g = c.benchmark_group("read_imu");
+    g.sample_size(10);
+    g.bench_function("sequence_csv_720k_rows", |b| {
+        b.iter(|| {
+            let s = vimu_io::read_imu(&path).unwrap();
+            assert_eq!(s.len(), 720_000);
+        })
+    });
+    g.bench_function("write_sequence_csv_720k_rows", |b| {
+        b.iter(|| vimu_io::write_imu(dir.join("w.csv"), &series).unwrap())
+    });
+    g.finish();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,1 @@
+//! Reading and writing any supported IMU format by name.

@@ -1,0 +1,603 @@
+//! The validation pass that every IMU, GNSS and truth input goes through before any
+//! algorithm sees it.
+//!
+//! Each problem is a [`Finding`]. A *defect* (short row, non-number, non-finite value, time
+//! going backwards, duplicated stamp, accelerometer in g, gyro in degrees, saturation) is an
+//! [`Error::Invalid`] under [`Strictness::Strict`]; under [`Strictness::Repair`] it is
+//! repaired (row dropped, channel rescaled) or, where no repair exists (saturation), kept,
+//! and reported. A *note* (gap, rate jitter, constant channel) never stops reading: the data
+//! are real and algorithms must use the actual stamps. Callers record the
+//! [`ValidationReport`] in their run manifest.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Standard gravity, m/s², used to convert accelerometer data given in g.
+pub const G0: f64 = 9.80665;
+
+/// What to do with a defect.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Strictness {
+    /// Every defect is an error naming file, line and what.
+    #[default]
+    Strict,
+    /// Defects are repaired where a repair exists and reported.
+    Repair,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FindingKind {
+    /// No data rows at all (always an error).
+    EmptyFile,
+    /// A row with fewer fields than the format needs.
+    ShortRow,
+    /// A row with more fields than the format has.
+    LongRow,
+    /// A field that is not a number (or not a known status word).
+    NonNumeric,
+    /// NaN or infinite value.
+    NonFinite,
+    /// An increment interval that is not positive.
+    BadInterval,
+    /// A value outside its physical range (latitude beyond ±90°, negative standard deviation).
+    OutOfRange,
+    /// A stamp earlier than the previous one.
+    TimeBackwards,
+    /// A stamp equal to the previous one.
+    DuplicateStamp,
+    /// An interval longer than `gap_factor` nominal intervals (note).
+    Gap,
+    /// Interval spread larger than `jitter_tolerance` of the nominal interval (note).
+    RateJitter,
+    /// A long run of one value at the channel's extreme: clipping.
+    Saturation,
+    /// A channel that never changes (note).
+    ConstantChannel,
+    /// Accelerometer magnitude near 1: the data are in g, not m/s².
+    AccelInG,
+    /// Gyro values too large for rad/s: the data are in degrees.
+    GyroInDeg,
+}
+
+impl fmt::Display for FindingKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FindingKind {
+    /// The snake_case name, as in serialized reports.
+    pub fn name(&self) -> &'static str {
+        use FindingKind::*;
+        match self {
+            EmptyFile => "empty_file",
+            ShortRow => "short_row",
+            LongRow => "long_row",
+            NonNumeric => "non_numeric",
+            NonFinite => "non_finite",
+            BadInterval => "bad_interval",
+            OutOfRange => "out_of_range",
+            TimeBackwards => "time_backwards",
+            DuplicateStamp => "duplicate_stamp",
+            Gap => "gap",
+            RateJitter => "rate_jitter",
+            Saturation => "saturation",
+            ConstantChannel => "constant_channel",
+            AccelInG => "accel_in_g",
+            GyroInDeg => "gyro_in_deg",
+        }
+    }
+}
+
+/// What was done about a finding.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Action {
+    /// The row or sample was left out.
+    Dropped,
+    /// The channel was converted to the right unit.
+    Rescaled,
+    /// The data were kept as they are; the finding is for the record.
+    Kept,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Finding {
+    pub kind: FindingKind,
+    /// 1-based line (text) or record number (binary); none for whole-file findings.
+    pub line: Option<usize>,
+    pub what: String,
+    pub action: Action,
+}
+
+/// Everything the validation pass found in one file.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ValidationReport {
+    pub path: PathBuf,
+    pub strictness: Strictness,
+    /// Data rows (or records) read.
+    pub rows_read: usize,
+    /// Samples handed to the caller.
+    pub samples_kept: usize,
+    /// Nominal sample rate from the median stamp interval, Hz (0 when under 2 samples).
+    pub rate_hz: f64,
+    /// Findings, at most `max_findings_per_kind` of each kind.
+    pub findings: Vec<Finding>,
+    /// How many findings of each kind there were in all.
+    pub counts: BTreeMap<FindingKind, usize>,
+}
+
+impl ValidationReport {
+    pub fn count(&self, kind: FindingKind) -> usize {
+        self.counts.get(&kind).copied().unwrap_or(0)
+    }
+    pub fn is_clean(&self) -> bool {
+        self.counts.is_empty()
+    }
+}
+
+/// Thresholds of the validation pass; the defaults suit vehicle and handheld IMUs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ValidationConfig {
+    pub strictness: Strictness,
+    /// An interval longer than this many nominal intervals is a gap.
+    pub gap_factor: f64,
+    /// Robust spread (1.4826 MAD) of the intervals, relative to the nominal one, above which
+    /// rate jitter is noted.
+    pub jitter_tolerance: f64,
+    /// Run length of one value at a channel's extreme that counts as saturation; 0 disables.
+    pub saturation_run: usize,
+    /// A median accelerometer magnitude in this band (in the file's declared unit, m/s²)
+    /// means the data are in g.
+    pub accel_g_band: (f64, f64),
+    /// 95th percentile of |gyro| above this (rad/s) means the data are in degrees.
+    pub gyro_deg_p95_rad_s: f64,
+    /// Any |gyro| above this (rad/s; 2000 deg/s is about 34.9 rad/s, the top of MEMS ranges)
+    /// means the data are in degrees.
+    pub gyro_deg_max_rad_s: f64,
+    /// How many findings of one kind the report keeps in full.
+    pub max_findings_per_kind: usize,
+}
+
+impl Default for ValidationConfig {
+    fn default() -> Self {
+        ValidationConfig {
+            strictness: Strictness::Strict,
+            gap_factor: 2.5,
+            jitter_tolerance: 0.05,
+            saturation_run: 100,
+            accel_g_band: (0.5, 1.6),
+            gyro_deg_p95_rad_s: 5.0,
+            gyro_deg_max_rad_s: 40.0,
+            max_findings_per_kind: 20,
+        }
+    }
+}
+
+impl ValidationConfig {
+    pub fn strict() -> Self {
+        Self::default()
+    }
+    pub fn repair() -> Self {
+        ValidationConfig {
+            strictness: Strictness::Repair,
+            ..Self::default()
+        }
+    }
+}
+
+/// Collects findings for one file and applies the strictness.
+pub(crate) struct Checker<'a> {
+    pub cfg: &'a ValidationConfig,
+    pub report: ValidationReport,
+}
+
+impl<'a> Checker<'a> {
+    pub fn new(path: &Path, cfg: &'a ValidationConfig) -> Self {
+        Checker {
+            cfg,
+            report: ValidationReport {
+                path: path.to_path_buf(),
+                strictness: cfg.strictness,
+                ..Default::default()
+            },
+        }
+    }
+
+    fn push(&mut self, kind: FindingKind, line: Option<usize>, what: String, action: Action) {
+        let n = self.report.counts.entry(kind).or_insert(0);
+        *n += 1;
+        if *n <= self.cfg.max_findings_per_kind {
+            self.report.findings.push(Finding {
+                kind,
+                line,
+                what,
+                action,
+            });
+        }
+    }
+
+    /// A defect: an error under Strict, else recorded with the repair `action`.
+    pub fn defect(
+        &mut self,
+        kind: FindingKind,
+        line: Option<usize>,
+        what: impl FnOnce() -> String,
+        action: Action,
+    ) -> Result<()> {
+        match self.cfg.strictness {
+            Strictness::Strict => Err(Error::Invalid {
+                path: self.report.path.clone(),
+                line,
+                kind,
+                what: what(),
+            }),
+            Strictness::Repair => {
+                self.push(kind, line, what(), action);
+                Ok(())
+            }
+        }
+    }
+
+    /// A note: recorded, never fatal.
+    pub fn note(&mut self, kind: FindingKind, line: Option<usize>, what: String) {
+        self.push(kind, line, what, Action::Kept);
+    }
+
+    /// An error whatever the strictness.
+    pub fn fatal(&self, kind: FindingKind, line: Option<usize>, what: String) -> Error {
+        Error::Invalid {
+            path: self.report.path.clone(),
+            line,
+            kind,
+            what,
+        }
+    }
+
+    pub fn finish(mut self, kept: usize) -> ValidationReport {
+        self.report.samples_kept = kept;
+        self.report
+    }
+}
+
+/// Drops samples whose stamp does not increase (backwards: `TimeBackwards`, equal:
+/// `DuplicateStamp`), keeping the first of each; `t` and `line` read a row.
+pub(crate) fn time_order<T>(
+    rows: Vec<T>,
+    t: impl Fn(&T) -> f64,
+    line: impl Fn(&T) -> usize,
+    ck: &mut Checker,
+) -> Result<Vec<T>> {
+    let mut out: Vec<T> = Vec::with_capacity(rows.len());
+    let mut last = f64::NEG_INFINITY;
+    for r in rows {
+        let tr = t(&r);
+        if tr > last {
+            last = tr;
+            out.push(r);
+        } else if tr == last {
+            ck.defect(
+                FindingKind::DuplicateStamp,
+                Some(line(&r)),
+                || format!("time {tr} s repeats the previous stamp"),
+                Action::Dropped,
+            )?;
+        } else {
+            ck.defect(
+                FindingKind::TimeBackwards,
+                Some(line(&r)),
+                || format!("time {tr} s is earlier than the previous stamp {last} s"),
+                Action::Dropped,
+            )?;
+        }
+    }
+    Ok(out)
+}
+
+/// Time order, emptiness and rate notes of a non-IMU stream (GNSS, truth), rows tagged with
+/// their line; `what` names the records in the error.
+pub(crate) fn order_and_rate<T>(
+    rows: Vec<(usize, T)>,
+    t: impl Fn(&T) -> f64,
+    what: &str,
+    ck: &mut Checker,
+) -> Result<Vec<T>> {
+    let rows = time_order(rows, |r| t(&r.1), |r| r.0, ck)?;
+    if rows.is_empty() {
+        return Err(ck.fatal(FindingKind::EmptyFile, None, format!("no valid {what}")));
+    }
+    let times: Vec<f64> = rows.iter().map(|r| t(&r.1)).collect();
+    let lines: Vec<usize> = rows.iter().map(|r| r.0).collect();
+    rate_notes(&times, &lines, ck, false);
+    Ok(rows.into_iter().map(|r| r.1).collect())
+}
+
+/// Finite values, latitude within ±90°, longitude within -180°..360°, no negative standard
+/// deviation: `Ok(true)` when the record passes, `Ok(false)` when it is dropped (Repair).
+pub(crate) fn position_ok(
+    ck: &mut Checker,
+    line: usize,
+    vals: &[f64],
+    lat: f64,
+    lon: f64,
+    stds: &[f64],
+) -> Result<bool> {
+    use std::f64::consts::PI;
+    if let Some(v) = vals.iter().chain(stds).find(|v| !v.is_finite()) {
+        ck.defect(
+            FindingKind::NonFinite,
+            Some(line),
+            || format!("value {v}"),
+            Action::Dropped,
+        )?;
+        return Ok(false);
+    }
+    let range = if lat.abs() > PI / 2.0 {
+        Some(format!("latitude {}° beyond ±90°", lat.to_degrees()))
+    } else if !(-PI..=2.0 * PI).contains(&lon) {
+        Some(format!(
+            "longitude {}° outside -180°..360°",
+            lon.to_degrees()
+        ))
+    } else {
+        stds.iter()
+            .find(|s| **s < 0.0)
+            .map(|s| format!("negative standard deviation {s}"))
+    };
+    match range {
+        Some(what) => {
+            ck.defect(
+                FindingKind::OutOfRange,
+                Some(line),
+                || what,
+                Action::Dropped,
+            )?;
+            Ok(false)
+        }
+        None => Ok(true),
+    }
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mid = v.len() / 2;
+    let (_, m, _) = v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
+    *m
+}
+
+fn quantile(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let k = ((v.len() - 1) as f64 * q).round() as usize;
+    let (_, m, _) = v.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
+    *m
+}
+
+/// Nominal rate, gaps and jitter of increasing stamps; returns the nominal interval.
+pub(crate) fn rate_notes(times: &[f64], lines: &[usize], ck: &mut Checker, jitter: bool) -> f64 {
+    if times.len() < 2 {
+        return f64::NAN;
+    }
+    let dts: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    let mut tmp = dts.clone();
+    let nominal = median(&mut tmp);
+    ck.report.rate_hz = 1.0 / nominal;
+    let gap_limit = ck.cfg.gap_factor * nominal;
+    for (k, &dt) in dts.iter().enumerate() {
+        if dt > gap_limit {
+            ck.note(
+                FindingKind::Gap,
+                Some(lines[k + 1]),
+                format!(
+                    "{dt} s since the previous stamp {} s, about {:.0} samples missing",
+                    times[k],
+                    dt / nominal - 1.0
+                ),
+            );
+        }
+    }
+    if jitter && dts.len() >= 3 {
+        let mut dev: Vec<f64> = dts
+            .iter()
+            .filter(|&&d| d <= gap_limit)
+            .map(|d| (d - nominal).abs())
+            .collect();
+        let spread = 1.4826 * median(&mut dev);
+        if spread > ck.cfg.jitter_tolerance * nominal {
+            ck.note(
+                FindingKind::RateJitter,
+                None,
+                format!(
+                    "interval spread {spread:.3e} s is {:.1}% of the nominal {nominal:.6} s",
+                    100.0 * spread / nominal
+                ),
+            );
+        }
+    }
+    nominal
+}
+
+/// One IMU sample as parsed: rates (`dt` unused) or increments, in SI units as declared.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct ImuRow {
+    pub line: usize,
+    pub t: f64,
+    pub dt: f64,
+    pub g: [f64; 3],
+    pub a: [f64; 3],
+}
+
+/// The IMU part of the pass, after parsing: values, time order, rate, units, saturation.
+pub(crate) fn check_imu_rows(
+    rows: Vec<ImuRow>,
+    increments: bool,
+    ck: &mut Checker,
+) -> Result<Vec<ImuRow>> {
+    // Non-finite values and bad intervals.
+    let mut clean = Vec::with_capacity(rows.len());
+    for r in rows {
+        let vals = [r.t, r.g[0], r.g[1], r.g[2], r.a[0], r.a[1], r.a[2]];
+        if let Some(k) = vals.iter().position(|v| !v.is_finite()) {
+            const NAMES: [&str; 7] = [
+                "time", "gyro x", "gyro y", "gyro z", "acc x", "acc y", "acc z",
+            ];
+            ck.defect(
+                FindingKind::NonFinite,
+                Some(r.line),
+                || format!("{} is {}", NAMES[k], vals[k]),
+                Action::Dropped,
+            )?;
+            continue;
+        }
+        if increments && !(r.dt.is_finite() && r.dt > 0.0) {
+            ck.defect(
+                FindingKind::BadInterval,
+                Some(r.line),
+                || format!("interval {} s is not positive", r.dt),
+                Action::Dropped,
+            )?;
+            continue;
+        }
+        clean.push(r);
+    }
+    let mut rows = time_order(clean, |r| r.t, |r| r.line, ck)?;
+    if rows.is_empty() {
+        return Err(ck.fatal(
+            FindingKind::EmptyFile,
+            None,
+            "no valid IMU samples".to_string(),
+        ));
+    }
+    let times: Vec<f64> = rows.iter().map(|r| r.t).collect();
+    let lines: Vec<usize> = rows.iter().map(|r| r.line).collect();
+    rate_notes(&times, &lines, ck, true);
+
+    // Units: look at rates whatever the storage.
+    let rate = |r: &ImuRow, v: [f64; 3]| -> f64 {
+        let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        if increments { n / r.dt } else { n }
+    };
+    let mut amag: Vec<f64> = rows.iter().map(|r| rate(r, r.a)).collect();
+    let amed = median(&mut amag);
+    let (lo, hi) = ck.cfg.accel_g_band;
+    if amed >= lo && amed <= hi {
+        ck.defect(
+            FindingKind::AccelInG,
+            None,
+            || {
+                format!(
+                    "median accelerometer magnitude is {amed:.3} m/s²; the data look like g \
+                     (declare the accelerometer unit as g)"
+                )
+            },
+            Action::Rescaled,
+        )?;
+        for r in rows.iter_mut() {
+            r.a = r.a.map(|v| v * G0);
+        }
+    }
+    let mut gmag: Vec<f64> = rows.iter().map(|r| rate(r, r.g)).collect();
+    let gmax = gmag.iter().cloned().fold(0.0, f64::max);
+    let g95 = quantile(&mut gmag, 0.95);
+    if g95 > ck.cfg.gyro_deg_p95_rad_s || gmax > ck.cfg.gyro_deg_max_rad_s {
+        ck.defect(
+            FindingKind::GyroInDeg,
+            None,
+            || {
+                format!(
+                    "gyro magnitude reaches {gmax:.3} rad/s (95th percentile {g95:.3} rad/s); the \
+                     data look like degrees (declare the gyro unit as deg)"
+                )
+            },
+            Action::Rescaled,
+        )?;
+        for r in rows.iter_mut() {
+            r.g = r.g.map(f64::to_radians);
+        }
+    }
+
+    // Saturation: a long run of one value that is the channel's extreme.
+    if ck.cfg.saturation_run > 0 && rows.len() >= ck.cfg.saturation_run {
+        const NAMES: [&str; 6] = ["gyro x", "gyro y", "gyro z", "acc x", "acc y", "acc z"];
+        for (ch, name) in NAMES.iter().enumerate() {
+            let val = |r: &ImuRow| if ch < 3 { r.g[ch] } else { r.a[ch - 3] };
+            let (mut mn, mut mx) = (f64::INFINITY, f64::NEG_INFINITY);
+            for r in &rows {
+                mn = mn.min(val(r));
+                mx = mx.max(val(r));
+            }
+            if mn == mx {
+                ck.note(
+                    FindingKind::ConstantChannel,
+                    None,
+                    format!("{name} is {mn} in every sample"),
+                );
+                continue;
+            }
+            let mut start = 0;
+            while start < rows.len() {
+                let v = val(&rows[start]);
+                let mut end = start + 1;
+                while end < rows.len() && val(&rows[end]) == v {
+                    end += 1;
+                }
+                if end - start >= ck.cfg.saturation_run && (v == mn || v == mx) {
+                    let (line, n) = (rows[start].line, end - start);
+                    ck.defect(
+                        FindingKind::Saturation,
+                        Some(line),
+                        || format!("{name} stays at its extreme {v} for {n} samples (clipped?)"),
+                        Action::Kept,
+                    )?;
+                }
+                start = end;
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// A row-level problem seen by a parser: an error under Strict, a dropped row under Repair.
+pub(crate) fn bad_row(
+    ck: &mut Checker,
+    kind: FindingKind,
+    line: usize,
+    what: impl FnOnce() -> String,
+) -> Result<()> {
+    ck.defect(kind, Some(line), what, Action::Dropped)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_and_quantile() {
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(quantile(&mut [5.0, 1.0, 4.0, 2.0, 3.0], 1.0), 5.0);
+        assert_eq!(quantile(&mut [5.0, 1.0, 4.0, 2.0, 3.0], 0.0), 1.0);
+    }
+
+    #[test]
+    fn finding_kind_display_matches_serde_name() {
+        for k in [
+            FindingKind::AccelInG,
+            FindingKind::TimeBackwards,
+            FindingKind::EmptyFile,
+        ] {
+            let s = toml::Value::try_from(k).unwrap();
+            assert_eq!(s.as_str().unwrap(), k.to_string());
+        }
+    }
+}
