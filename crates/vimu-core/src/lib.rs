@@ -9,15 +9,19 @@
 //! * [`attitude`]: quaternion, DCM, yaw-pitch-roll, rotation vector, angle wrapping.
 //! * [`imu`]: rate and increment samples and series.
 //! * [`mech`]: the two-sample strapdown mechanization (KF-GINS class) and [`NavState`].
+//! * [`align`]: static coarse alignment (levelling + gyrocompassing, TRIAD) and heading from
+//!   GNSS velocity.
 //! * [`traj`]: the [`Trajectory`] trait, analytic and spline (dense-sample) trajectories, and
 //!   exact ideal IMU increments from them.
 
+pub mod align;
 pub mod attitude;
 pub mod earth;
 pub mod imu;
 pub mod mech;
 pub mod traj;
 
+pub use align::{AlignError, attitude_from_velocity, coarse_align_increments, coarse_align_static};
 pub use attitude::Euler;
 pub use earth::{EarthError, Geodetic};
 pub use imu::{ImuError, ImuSeries, IncrementSample, RateSample};
