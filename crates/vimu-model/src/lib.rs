@@ -1,0 +1,3 @@
+//! The conditional diffusion model of vimu (tch/libtorch).
+
+pub mod conv_probe;

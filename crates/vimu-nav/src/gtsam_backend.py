@@ -1,0 +1,100 @@
+# GTSAM 4.3 side of vimu's factor-graph backend, run inside the interpreter that vimu embeds.
+# Rust hands over plain lists; everything GTSAM-specific stays in this file, so that a C++
+# backend can replace it behind the same Rust trait.
+import numpy as np
+import gtsam
+from gtsam.symbol_shorthand import B, V, X
+
+
+def _params(gravity, coriolis, noise):
+    p = gtsam.PreintegrationCombinedParams(np.array(gravity, dtype=float))
+    gyro_sigma, accel_sigma, gyro_rw, accel_rw, integ_sigma = noise
+    p.setGyroscopeCovariance(gyro_sigma ** 2 * np.eye(3))
+    p.setAccelerometerCovariance(accel_sigma ** 2 * np.eye(3))
+    p.setBiasOmegaCovariance(gyro_rw ** 2 * np.eye(3))
+    p.setBiasAccCovariance(accel_rw ** 2 * np.eye(3))
+    p.setIntegrationCovariance(integ_sigma ** 2 * np.eye(3))
+    if any(c != 0.0 for c in coriolis):
+        p.setOmegaCoriolis(np.array(coriolis, dtype=float))
+    return p
+
+
+def solve(mode, gravity, coriolis, noise, lever_arm, init, init_sigma, epoch_t, imu_start, imu, gnss):
+    """init: [px,py,pz, vx,vy,vz, qw,qx,qy,qz, bgx,bgy,bgz, bax,bay,baz];
+    init_sigma: [pos, vel, att, gyro bias, accel bias] (one sigma each, SI);
+    imu: flat [dt, ax, ay, az, gx, gy, gz] * N; imu_start[k]: first IMU row between epoch
+    k-1 and k (len = epochs + 1); gnss: flat [valid, px, py, pz, sx, sy, sz] per epoch.
+    Returns flat [px,py,pz, vx,vy,vz, qw,qx,qy,qz, bg(3), ba(3)] per epoch and the final error."""
+    params = _params(gravity, coriolis, noise)
+    imu = np.asarray(imu, dtype=float).reshape(-1, 7)
+    gnss = np.asarray(gnss, dtype=float).reshape(-1, 7)
+    lever = np.array(lever_arm, dtype=float)
+    n = len(epoch_t)
+
+    graph = gtsam.NonlinearFactorGraph()  # factors not yet handed to ISAM2
+    every = gtsam.NonlinearFactorGraph()  # all factors, for the final error
+    values = gtsam.Values()
+
+    def add(f):
+        graph.add(f)
+        every.add(f)
+
+    q = init[6:10]
+    rot = gtsam.Rot3.Quaternion(q[0], q[1], q[2], q[3])
+    pose = gtsam.Pose3(rot, np.array(init[0:3]))
+    vel = np.array(init[3:6])
+    bias = gtsam.imuBias.ConstantBias(np.array(init[13:16]), np.array(init[10:13]))
+    sp, sv, sa, sbg, sba = init_sigma
+    add(gtsam.PriorFactorPose3(X(0), pose, gtsam.noiseModel.Diagonal.Sigmas(np.array([sa] * 3 + [sp] * 3))))
+    add(gtsam.PriorFactorVector(V(0), vel, gtsam.noiseModel.Isotropic.Sigma(3, sv)))
+    add(gtsam.PriorFactorConstantBias(B(0), bias, gtsam.noiseModel.Diagonal.Sigmas(np.array([sba] * 3 + [sbg] * 3))))
+
+    isam = None
+    if mode == "incremental":
+        ip = gtsam.ISAM2Params()
+        isam = gtsam.ISAM2(ip)
+    new_values = gtsam.Values()
+    state = gtsam.NavState(pose, vel)
+    for k in range(n):
+        if k > 0:
+            pim = gtsam.PreintegratedCombinedMeasurements(params, bias)
+            for row in imu[imu_start[k]:imu_start[k + 1]]:
+                pim.integrateMeasurement(row[1:4], row[4:7], row[0])
+            add(gtsam.CombinedImuFactor(X(k - 1), V(k - 1), X(k), V(k), B(k - 1), B(k), pim))
+            state = pim.predict(state, bias)
+        g = gnss[k]
+        if g[0] > 0.5:
+            model = gtsam.noiseModel.Diagonal.Sigmas(g[4:7])
+            if np.any(lever != 0.0):
+                add(gtsam.GPSFactorArm(X(k), g[1:4], lever, model))
+            else:
+                add(gtsam.GPSFactor(X(k), g[1:4], model))
+        target = new_values if isam is not None else values
+        target.insert(X(k), state.pose())
+        target.insert(V(k), state.velocity())
+        target.insert(B(k), bias)
+        if isam is not None:
+            isam.update(graph, new_values)
+            graph.resize(0)
+            new_values = gtsam.Values()
+            est = isam.calculateEstimate()
+            state = gtsam.NavState(est.atPose3(X(k)), est.atVector(V(k)))
+            bias = est.atConstantBias(B(k))
+
+    if isam is not None:
+        result = isam.calculateEstimate()
+    else:
+        lm = gtsam.LevenbergMarquardtParams()
+        lm.setMaxIterations(100)
+        result = gtsam.LevenbergMarquardtOptimizer(every, values, lm).optimize()
+    error = every.error(result)
+
+    out = []
+    for k in range(n):
+        p = result.atPose3(X(k))
+        qq = p.rotation().toQuaternion()
+        b = result.atConstantBias(B(k))
+        out.extend(list(p.translation()) + list(result.atVector(V(k))))
+        out.extend([qq.w(), qq.x(), qq.y(), qq.z()])
+        out.extend(list(b.gyroscope()) + list(b.accelerometer()))
+    return out, error

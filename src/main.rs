@@ -1,0 +1,30 @@
+//! The `vimu` command-line program: argument parsing and wiring only.
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+mod cmd;
+
+#[derive(Parser)]
+#[command(
+    name = "vimu",
+    version,
+    about = "Virtual high-grade IMU data from low-cost MEMS IMUs"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Smoke pipeline that touches every native piece: MuJoCo, libtorch, GTSAM.
+    Demo(cmd::demo::Args),
+}
+
+fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Demo(a) => cmd::demo::run(a),
+    }
+}
