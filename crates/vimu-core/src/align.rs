@@ -54,14 +54,8 @@ pub fn heading_from_gyro(roll: f64, pitch: f64, gyro_body: &Vector3<f64>) -> f64
 }
 
 /// Checks that the mean outputs look like a body at rest at latitude `lat`, height `h`.
-fn check_static(
-    gyro: &Vector3<f64>,
-    accel: &Vector3<f64>,
-    lat: f64,
-    h: f64,
-) -> Result<(), AlignError> {
-    if !(gyro.iter().chain(accel.iter()).all(|x| x.is_finite()) && lat.is_finite() && h.is_finite())
-    {
+fn check_static(gyro: &Vector3<f64>, accel: &Vector3<f64>, lat: f64, h: f64) -> Result<(), AlignError> {
+    if !(gyro.iter().chain(accel.iter()).all(|x| x.is_finite()) && lat.is_finite() && h.is_finite()) {
         return Err(AlignError::NoData);
     }
     let g = normal_gravity(lat, h);
@@ -99,10 +93,7 @@ pub fn coarse_align_static(
     let horizontal = wl.x.hypot(wl.y);
     let expected = earth_rate_ned(lat).x;
     if !(0.5 * expected..=2.0 * expected).contains(&horizontal) {
-        return Err(AlignError::NoEarthRate {
-            horizontal,
-            expected,
-        });
+        return Err(AlignError::NoEarthRate { horizontal, expected });
     }
     Ok(Euler::new(roll, pitch, (-wl.y).atan2(wl.x)))
 }
@@ -119,11 +110,7 @@ pub fn mean_rates(incs: &[IncrementSample]) -> Result<(Vector3<f64>, Vector3<f64
 }
 
 /// [`coarse_align_static`] on the mean of a run of increments recorded at rest.
-pub fn coarse_align_increments(
-    incs: &[IncrementSample],
-    lat: f64,
-    h: f64,
-) -> Result<Euler, AlignError> {
+pub fn coarse_align_increments(incs: &[IncrementSample], lat: f64, h: f64) -> Result<Euler, AlignError> {
     let (w, f) = mean_rates(incs)?;
     coarse_align_static(&w, &f, lat, h)
 }
@@ -164,10 +151,7 @@ pub fn attitude_from_velocity(vel_ned: &Vector3<f64>, min_speed: f64) -> Result<
     }
     let vh = vel_ned.x.hypot(vel_ned.y);
     if !(vh >= min_speed && vh > 0.0) {
-        return Err(AlignError::TooSlow {
-            speed: vh,
-            min_speed,
-        });
+        return Err(AlignError::TooSlow { speed: vh, min_speed });
     }
     Ok(Euler::new(
         0.0,
@@ -254,15 +238,10 @@ mod tests {
             let p = tr.state(t).unwrap();
             let e = attitude_from_velocity(&p.vel_ned, 1.0).unwrap();
             let truth = Euler::from_quat(&p.att);
-            assert!(
-                angle_diff(e.yaw, truth.yaw).abs() < 1e-12 && (e.pitch - truth.pitch).abs() < 1e-12
-            );
+            assert!(angle_diff(e.yaw, truth.yaw).abs() < 1e-12 && (e.pitch - truth.pitch).abs() < 1e-12);
         }
         let e = attitude_from_velocity(&Vector3::new(0.0, -10.0, -10.0), 1.0).unwrap();
-        assert!(
-            (e.yaw.to_degrees() + 90.0).abs() < 1e-12
-                && (e.pitch.to_degrees() - 45.0).abs() < 1e-12
-        );
+        assert!((e.yaw.to_degrees() + 90.0).abs() < 1e-12 && (e.pitch.to_degrees() - 45.0).abs() < 1e-12);
     }
 
     #[test]

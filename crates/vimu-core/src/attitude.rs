@@ -138,10 +138,7 @@ pub fn rotvec_from_quat(q: &UnitQuaternion<f64>) -> Vector3<f64> {
 
 /// The small rotation taking `reference` to `estimate`, as a rotation vector in the navigation
 /// frame: `estimate = exp(φ) * reference`. Its norm is the attitude error angle.
-pub fn attitude_error(
-    estimate: &UnitQuaternion<f64>,
-    reference: &UnitQuaternion<f64>,
-) -> Vector3<f64> {
+pub fn attitude_error(estimate: &UnitQuaternion<f64>, reference: &UnitQuaternion<f64>) -> Vector3<f64> {
     rotvec_from_quat(&(estimate * reference.inverse()))
 }
 

@@ -205,17 +205,7 @@ pub fn ecef_to_geodetic(r: &Vector3<f64>) -> Result<Geodetic, EarthError> {
 pub fn dcm_ecef_to_ned(lat: f64, lon: f64) -> Matrix3<f64> {
     let (sl, cl) = lat.sin_cos();
     let (so, co) = lon.sin_cos();
-    Matrix3::new(
-        -sl * co,
-        -sl * so,
-        cl,
-        -so,
-        co,
-        0.0,
-        -cl * co,
-        -cl * so,
-        -sl,
-    )
+    Matrix3::new(-sl * co, -sl * so, cl, -so, co, 0.0, -cl * co, -cl * so, -sl)
 }
 
 /// NED components to ENU components (the same vector).
@@ -276,10 +266,7 @@ mod tests {
                     + h * (0.0000000043977311 * s2 - 0.0000030876910891)
                     + 0.0000000000007211 * h * h;
                 let g = normal_gravity(lat, h);
-                assert!(
-                    (g - peer).abs() < 5e-6,
-                    "lat {lat_deg} h {h}: {g} vs {peer}"
-                );
+                assert!((g - peer).abs() < 5e-6, "lat {lat_deg} h {h}: {g} vs {peer}");
             }
         }
     }
@@ -345,11 +332,7 @@ mod tests {
     }
 
     fn geodetic() -> impl Strategy<Value = Geodetic> {
-        (
-            -(PI / 2.0 - 1e-4)..(PI / 2.0 - 1e-4),
-            -PI..PI,
-            -1.0e4..4.0e7f64,
-        )
+        (-(PI / 2.0 - 1e-4)..(PI / 2.0 - 1e-4), -PI..PI, -1.0e4..4.0e7f64)
             .prop_map(|(lat, lon, h)| Geodetic::new(lat, lon, h))
     }
 

@@ -27,7 +27,7 @@ pub use earth::{EarthError, Geodetic};
 pub use imu::{ImuError, ImuSeries, IncrementSample, RateSample};
 pub use mech::{MechError, Mechanizer, NavState, mechanize_step};
 pub use traj::{
-    AnalyticTrajectory, Curvilinear, LocalPoseSample, MeridianCruise, PoseSample, Quadrature,
-    Signal, SplineTrajectory, Trajectory, TrajectoryError, TrajectoryPoint, Turntable,
-    ideal_increments, integrate_rates, uniform_times,
+    AnalyticTrajectory, Curvilinear, LocalPoseSample, MeridianCruise, PoseSample, Quadrature, Signal,
+    SplineTrajectory, Trajectory, TrajectoryError, TrajectoryPoint, Turntable, ideal_increments,
+    integrate_rates, uniform_times,
 };

@@ -1,16 +1,26 @@
 //! Strapdown mechanization in the local NED frame at the IMU rate.
 //!
 //! The algorithm is the two-sample one of KF-GINS `insmech.cpp` (Niu et al.) and PSINS, written
-//! from the equations (Savage 1998; Shin 2001), with one refinement noted below:
+//! from the equations (Savage 1998; Shin 2001), with two refinements noted below:
 //!
 //! 1. **Velocity.** The body velocity increment gets the rotation term `½ Δθ_k × Δv_k` and the
 //!    sculling term `(Δθ_{k-1} × Δv_k + Δv_{k-1} × Δθ_k) / 12`; it is projected with the attitude
 //!    at `k-1` and the navigation-frame rotation over half the interval,
-//!    `(I - [(ω_ie + ω_en) Δt/2 ×]) C_b^n(k-1)`. Gravity and Coriolis are taken at the mid-epoch:
-//!    first a prediction of the mid-epoch velocity and position from the `k-1` quantities, then
-//!    gravity, Earth rate and transport rate there. (KF-GINS extrapolates the horizontal
-//!    mid-position with the `k-1` velocity; here the mean velocity of the first half interval is
-//!    used, which is one order more accurate and costs nothing.)
+//!    `(I - [ζ/2 ×]) C_b^n(k-1)` with `ζ = (ω_ie + ω_en) Δt`. Gravity and Coriolis are taken at
+//!    the mid-epoch: first a prediction of the mid-epoch velocity and position from the `k-1`
+//!    quantities, then gravity, Earth rate and transport rate there.
+//!
+//!    *Refinement 1 (second-order rotation terms).* KF-GINS stops at first order in the
+//!    rotation. The neglected body term `⅙ Δθ × (Δθ × Δv)` rectifies: with roll/pitch motion of
+//!    a few deg at 0.2-0.5 Hz it is a steady vertical error of ~4e-8 m/s² at 200 Hz, which over
+//!    the 600 s round-trip test gave 8.3 mm and 3.0e-5 m/s of (mostly vertical) error. With it,
+//!    and with the matching navigation-frame terms `⅙ ζ × (ζ × C Δv) - (1/12) ζ × C (Δθ × Δv)`
+//!    (which make the sum cancel exactly at rest), the same test ends at 3.5 µm and 1.7e-8 m/s
+//!    and the residual falls with Δt³ instead of Δt².
+//!
+//!    *Refinement 2.* KF-GINS extrapolates the horizontal mid-position with the `k-1` velocity;
+//!    here the mean velocity of the first half interval is used, one order more accurate at no
+//!    cost.
 //! 2. **Position.** Height, then latitude, then longitude with the mean of the old and new
 //!    velocity, the radii at the mid latitude and the mid height (trapezoidal in velocity).
 //! 3. **Attitude.** `q_bn(k) = q_nn * q_bn(k-1) * q_bb` with the body rotation vector
@@ -22,10 +32,10 @@
 //! and sculling terms; at the first step, without one, it uses the current increment again, so
 //! that both terms vanish (as KF-GINS does).
 
-use crate::attitude::{quat_from_rotvec, skew};
+use crate::attitude::quat_from_rotvec;
 use crate::earth::{Geodetic, earth_rate_ned, gravity_ned, radii, transport_rate_ned};
 use crate::imu::IncrementSample;
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// Position, velocity and attitude at one time.
@@ -47,9 +57,7 @@ pub enum MechError {
     BadInterval { t: f64, dt: f64 },
     #[error("increment at t = {t} s holds a value that is not finite")]
     NonFiniteIncrement { t: f64 },
-    #[error(
-        "latitude {lat_deg} deg is within 0.01 deg of a pole, where the NED mechanization is singular"
-    )]
+    #[error("latitude {lat_deg} deg is within 0.01 deg of a pole, where the NED mechanization is singular")]
     NearPole { lat_deg: f64 },
 }
 
@@ -95,14 +103,21 @@ pub fn mechanize_step(
     }
 
     // --- velocity ---
+    let rot = cur.dtheta.cross(&cur.dvel);
     let d_vfb = cur.dvel
-        + cur.dtheta.cross(&cur.dvel) * 0.5
+        + rot * 0.5
+        + cur.dtheta.cross(&rot) / 6.0
         + (prev.dtheta.cross(&cur.dvel) + prev.dvel.cross(&cur.dtheta)) / 12.0;
     let cbn = pre.att.to_rotation_matrix().into_inner();
     let cbn_dvfb = cbn * d_vfb;
-    let project =
-        |w_in: &Vector3<f64>| (Matrix3::identity() - skew(&(w_in * (0.5 * dt)))) * cbn_dvfb;
-
+    let (cbn_dv, cbn_rot) = (cbn * cur.dvel, cbn * rot);
+    // Resolve in n(k): first order -½ ζ × (as KF-GINS), then the second-order terms of the
+    // navigation-frame rotation and its cross term with the body rotation, so that the whole
+    // update is second-order consistent (at rest the body and navigation terms cancel exactly).
+    let project = |w_in: &Vector3<f64>| {
+        let z = w_in * dt;
+        cbn_dvfb - z.cross(&cbn_dvfb) * 0.5 + z.cross(&z.cross(&cbn_dv)) / 6.0 - z.cross(&cbn_rot) / 12.0
+    };
     let wie = earth_rate_ned(pre.pos.lat);
     let wen = transport_rate_ned(&pre.pos, &pre.vel_ned);
     let d_vfn0 = project(&(wie + wen));
@@ -236,10 +251,7 @@ mod tests {
         let mut m = Mechanizer::new(s0);
         let mut inc = static_increment(&s0, 0.005, 0.005);
         inc.dvel.x = f64::NAN;
-        assert_eq!(
-            m.update(&inc),
-            Err(MechError::NonFiniteIncrement { t: 0.005 })
-        );
+        assert_eq!(m.update(&inc), Err(MechError::NonFiniteIncrement { t: 0.005 }));
         assert_eq!(*m.state(), s0);
         let inc = IncrementSample {
             dt: 0.0,

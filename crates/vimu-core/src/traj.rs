@@ -24,9 +24,7 @@
 //! downstream user of the simulator.
 
 use crate::attitude::{Euler, quat_from_rotvec, rotvec_from_quat, skew};
-use crate::earth::{
-    Geodetic, earth_rate_ned, gravity_ned, radii, radii_lat_derivative, transport_rate_ned,
-};
+use crate::earth::{Geodetic, earth_rate_ned, gravity_ned, radii, radii_lat_derivative, transport_rate_ned};
 use crate::imu::{IncrementSample, RateSample};
 use crate::mech::NavState;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
@@ -35,9 +33,7 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 pub enum TrajectoryError {
     #[error("time {t} s is outside the trajectory's span [{start}, {end}] s")]
     OutOfSpan { t: f64, start: f64, end: f64 },
-    #[error(
-        "at t = {t} s the horizontal speed is {speed} m/s, too low to define a heading from it"
-    )]
+    #[error("at t = {t} s the horizontal speed is {speed} m/s, too low to define a heading from it")]
     UndefinedHeading { t: f64, speed: f64 },
     #[error("sample {index}: time {t} s does not increase on the previous sample")]
     NonIncreasingTime { index: usize, t: f64 },
@@ -117,11 +113,7 @@ fn check_span<T: Trajectory + ?Sized>(tr: &T, t: f64) -> Result<(), TrajectoryEr
     if t.is_finite() && t >= s - slack && t <= e + slack {
         Ok(())
     } else {
-        Err(TrajectoryError::OutOfSpan {
-            t,
-            start: s,
-            end: e,
-        })
+        Err(TrajectoryError::OutOfSpan { t, start: s, end: e })
     }
 }
 
@@ -514,8 +506,7 @@ impl Trajectory for MeridianCruise {
     fn state(&self, t: f64) -> Result<TrajectoryPoint, TrajectoryError> {
         check_span(self, t)?;
         let target = self.speed * (t - self.start);
-        let mut lat =
-            self.start_pos.lat + target / (radii(self.start_pos.lat).meridian + self.start_pos.h);
+        let mut lat = self.start_pos.lat + target / (radii(self.start_pos.lat).meridian + self.start_pos.h);
         for _ in 0..4 {
             lat -= (self.arc(lat) - target) / (radii(lat).meridian + self.start_pos.h);
         }
@@ -574,8 +565,7 @@ impl CubicSpline {
         // Unknowns M_1..M_{n-2}; not-a-knot eliminates M_0 and M_{n-1}:
         // M_0 = ((h0+h1) M_1 - h0 M_2)/h1, M_{n-1} likewise at the other end.
         let k = n - 2;
-        let (mut sub, mut diag, mut sup, mut rhs) =
-            (vec![0.0; k], vec![0.0; k], vec![0.0; k], vec![0.0; k]);
+        let (mut sub, mut diag, mut sup, mut rhs) = (vec![0.0; k], vec![0.0; k], vec![0.0; k], vec![0.0; k]);
         for i in 1..n - 1 {
             let j = i - 1;
             sub[j] = h[i - 1];
@@ -701,10 +691,7 @@ impl SplineTrajectory {
     }
 
     /// From curvilinear samples in `frame`.
-    pub fn from_local(
-        frame: Curvilinear,
-        samples: &[LocalPoseSample],
-    ) -> Result<Self, TrajectoryError> {
+    pub fn from_local(frame: Curvilinear, samples: &[LocalPoseSample]) -> Result<Self, TrajectoryError> {
         if samples.len() < 4 {
             return Err(TrajectoryError::TooFewSamples {
                 got: samples.len(),
@@ -715,8 +702,7 @@ impl SplineTrajectory {
             let finite = s.t.is_finite()
                 && s.ned.iter().all(|x| x.is_finite())
                 && s.att.quaternion().coords.iter().all(|x| x.is_finite())
-                && s.rate_nb_body
-                    .is_none_or(|w| w.iter().all(|x| x.is_finite()));
+                && s.rate_nb_body.is_none_or(|w| w.iter().all(|x| x.is_finite()));
             if !finite {
                 return Err(TrajectoryError::NonFinite { index: i });
             }
@@ -726,9 +712,7 @@ impl SplineTrajectory {
         }
         let t_ref = samples[0].t;
         let t: Vec<f64> = samples.iter().map(|s| s.t - t_ref).collect();
-        let axis = |j: usize| {
-            CubicSpline::new(&t, &samples.iter().map(|s| s.ned[j]).collect::<Vec<f64>>())
-        };
+        let axis = |j: usize| CubicSpline::new(&t, &samples.iter().map(|s| s.ned[j]).collect::<Vec<f64>>());
         let x = [axis(0), axis(1), axis(2)];
         let att: Vec<UnitQuaternion<f64>> = samples.iter().map(|s| s.att).collect();
         let n = samples.len();
@@ -742,20 +726,12 @@ impl SplineTrajectory {
                 Some(w) => w,
                 // Parabola end conditions from the first and last two intervals.
                 None if i == 0 => 2.0 * steps[0] / dts[0] - three_point(&steps, &dts, 1),
-                None if i == n - 1 => {
-                    2.0 * steps[n - 2] / dts[n - 2] - three_point(&steps, &dts, n - 2)
-                }
+                None if i == n - 1 => 2.0 * steps[n - 2] / dts[n - 2] - three_point(&steps, &dts, n - 2),
                 None => three_point(&steps, &dts, i),
             })
             .collect();
         let seg = (0..n - 1)
-            .map(|i| {
-                (
-                    steps[i],
-                    rates[i],
-                    right_jacobian_inv(&steps[i]) * rates[i + 1],
-                )
-            })
+            .map(|i| (steps[i], rates[i], right_jacobian_inv(&steps[i]) * rates[i + 1]))
             .collect();
         Ok(Self {
             frame,
@@ -907,10 +883,7 @@ mod tests {
                 v * v / rm_h - normal_gravity(p.pos.lat, p.pos.h),
             );
             let (w, f) = p.ideal_rates();
-            assert!(
-                rel(&w, &w_true) < 1e-12 && rel(&f, &f_true) < 1e-12,
-                "t {t}"
-            );
+            assert!(rel(&w, &w_true) < 1e-12 && rel(&f, &f_true) < 1e-12, "t {t}");
             // The latitude really advances at v / (R_M + h).
             let d = 1e-3;
             let rate = (tr.state((t + d).min(600.0)).unwrap().pos.lat
@@ -986,11 +959,7 @@ mod tests {
                 tr.state(t - d).unwrap(),
             );
             let ned = crate::earth::ned_offset(&pm.pos, &pp.pos) / (2.0 * d);
-            assert!(
-                (ned - p.vel_ned).norm() < 1e-5,
-                "t {t}: {ned} vs {}",
-                p.vel_ned
-            );
+            assert!((ned - p.vel_ned).norm() < 1e-5, "t {t}: {ned} vs {}", p.vel_ned);
             let acc = (pp.vel_ned - pm.vel_ned) / (2.0 * d);
             assert!((acc - p.acc_ned).norm() < 1e-6, "t {t}");
             let w = rotvec_from_quat(&(pm.att.inverse() * pp.att)) / (2.0 * d);
@@ -1032,10 +1001,9 @@ mod tests {
         eprintln!(
             "round trip 600 s @200 Hz: max |dpos| {ep:.3e} m, max |dvel| {ev:.3e} m/s, max att {ea:.3e} deg"
         );
-        assert!(
-            ep < 0.05 && ev < 1e-3 && ea < 1e-4,
-            "{ep} m, {ev} m/s, {ea} deg"
-        );
+        // The bar is 5 cm, 1 mm/s, 1e-4 deg; the bound asserted is tighter so that a
+        // loss of the second-order velocity terms (8 mm, 3e-5 m/s) fails this test.
+        assert!(ep < 1e-4 && ev < 1e-6 && ea < 1e-7, "{ep} m, {ev} m/s, {ea} deg");
     }
 
     #[test]
@@ -1165,9 +1133,7 @@ mod tests {
             .zip(&b)
             .map(|(x, y)| (x.dtheta - y.dtheta).norm())
             .fold(0.0, f64::max);
-        eprintln!(
-            "geodetic-sample spline increments: max |ddv| {dv:.2e} m/s, max |ddtheta| {dth:.2e} rad"
-        );
+        eprintln!("geodetic-sample spline increments: max |ddv| {dv:.2e} m/s, max |ddtheta| {dth:.2e} rad");
         assert!(dv < 1e-5 && dth < 1e-9);
     }
 
@@ -1183,10 +1149,7 @@ mod tests {
     #[test]
     fn bad_inputs_are_errors() {
         let tr = AnalyticTrajectory::test_drive();
-        assert!(matches!(
-            tr.state(601.0),
-            Err(TrajectoryError::OutOfSpan { .. })
-        ));
+        assert!(matches!(tr.state(601.0), Err(TrajectoryError::OutOfSpan { .. })));
         assert!(matches!(
             tr.state(f64::NAN),
             Err(TrajectoryError::OutOfSpan { .. })
