@@ -1,10 +1,14 @@
-//! Mechanization throughput: one core, 200 Hz increments of a moving, turning vehicle.
+//! Mechanization throughput (one core, 200 Hz increments of a moving, turning vehicle) and the
+//! cost of exact ideal-increment generation from analytic and 1 kHz spline trajectories.
 //! Run: `cargo bench -p vimu-core --bench mechanization`.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use nalgebra::Vector3;
 use std::hint::black_box;
-use vimu_core::{Euler, Geodetic, IncrementSample, Mechanizer, NavState};
+use vimu_core::{
+    AnalyticTrajectory, Curvilinear, Euler, Geodetic, IncrementSample, LocalPoseSample, Mechanizer, NavState,
+    Quadrature, SplineTrajectory, Trajectory, ideal_increments, uniform_times,
+};
 
 fn increments(n: usize, dt: f64) -> Vec<IncrementSample> {
     // Slowly varying rates and forces, so that every term of the algorithm does real work.
@@ -50,5 +54,38 @@ fn bench_mechanization(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_mechanization);
+fn bench_ideal_increments(c: &mut Criterion) {
+    // The simulator's inner loop: exact increments (2 sub-steps x 5-point Gauss-Legendre).
+    let n = 1_000;
+    let tr = AnalyticTrajectory::test_drive();
+    let times = uniform_times(100.0, 0.005, n).unwrap();
+    // The same path as 1 kHz local samples through the spline trajectory.
+    let frame = Curvilinear::new(tr.origin);
+    let samples: Vec<LocalPoseSample> = uniform_times(99.0, 0.001, 7000)
+        .unwrap()
+        .iter()
+        .map(|&t| {
+            let p = tr.state(t).unwrap();
+            let ned = Vector3::new(tr.north.eval(t).0, tr.east.eval(t).0, -tr.up.eval(t).0);
+            LocalPoseSample {
+                t,
+                ned,
+                att: p.att,
+                rate_nb_body: None,
+            }
+        })
+        .collect();
+    let sp = SplineTrajectory::from_local(frame, &samples).unwrap();
+    let mut g = c.benchmark_group("ideal_increments");
+    g.throughput(Throughput::Elements(n as u64));
+    g.bench_function("analytic_1k_at_200hz", |b| {
+        b.iter(|| ideal_increments(&tr, black_box(&times), Quadrature::default()).unwrap())
+    });
+    g.bench_function("spline_1khz_1k_at_200hz", |b| {
+        b.iter(|| ideal_increments(&sp, black_box(&times), Quadrature::default()).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench_mechanization, bench_ideal_increments);
 criterion_main!(benches);

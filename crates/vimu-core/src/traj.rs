@@ -129,7 +129,8 @@ const GL5: [(f64, f64); 5] = [
 /// Quadrature settings for [`ideal_increments`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Quadrature {
-    /// Sub-steps per sampling interval, each integrated with 5-point Gauss-Legendre.
+    /// Sub-steps per sampling interval, each integrated with 5-point Gauss-Legendre; where
+    /// breakpoints split the interval they are shared out by length, at least one per piece.
     pub substeps: usize,
 }
 
@@ -151,12 +152,15 @@ pub fn integrate_rates<T: Trajectory + ?Sized>(
     let mut edges = vec![t0];
     edges.extend(tr.breakpoints(t0, t1));
     edges.push(t1);
-    let n = quad.substeps.max(1);
+    let n = quad.substeps.max(1) as f64;
     let mut dtheta = Vector3::zeros();
     let mut dvel = Vector3::zeros();
     for w in edges.windows(2) {
-        let h = (w[1] - w[0]) / n as f64;
-        for j in 0..n {
+        // Sub-steps share out over the pieces by length, at least one each, so that dense
+        // spline knots do not multiply the work.
+        let m = (n * (w[1] - w[0]) / (t1 - t0) - 1e-9).ceil().max(1.0) as usize;
+        let h = (w[1] - w[0]) / m as f64;
+        for j in 0..m {
             let a = w[0] + j as f64 * h;
             let mid = a + 0.5 * h;
             for (x, wt) in GL5 {
@@ -766,11 +770,11 @@ impl Trajectory for SplineTrajectory {
         self.t_ref + self.t[self.t.len() - 1]
     }
     fn breakpoints(&self, t0: f64, t1: f64) -> Vec<f64> {
-        self.t
-            .iter()
-            .map(|&x| x + self.t_ref)
-            .filter(|&x| x > t0 && x < t1)
-            .collect()
+        // Knots are sorted: find the range by bisection, not by a scan of the whole path.
+        let (a, b) = (t0 - self.t_ref, t1 - self.t_ref);
+        let lo = self.t.partition_point(|&x| x <= a);
+        let hi = self.t.partition_point(|&x| x < b);
+        self.t[lo..hi.max(lo)].iter().map(|&x| x + self.t_ref).collect()
     }
 
     fn state(&self, t: f64) -> Result<TrajectoryPoint, TrajectoryError> {
@@ -922,6 +926,50 @@ mod tests {
             );
             assert!((inc.dtheta - dth).norm() < 1e-12 * dth.norm(), "k {k}");
             assert!((inc.dvel - Vector3::new(0.0, 0.0, -g * inc.dt)).norm() < 1e-12 * g * inc.dt);
+        }
+    }
+
+    #[test]
+    fn constant_rate_circle_on_the_equator_matches_closed_form() {
+        // Level drive on a circle of radius ρ at turn rate w, heading along the velocity
+        // (ψ = w t), origin on the equator where the curvilinear map is metric to ~1e-11:
+        // lat = ρ sin ψ / R_M0 with R_M0 = a(1-e²), v = V (cos ψ, sin ψ, 0), V = ρ w. Then
+        //   gyro = R_z(-ψ) (ω_ie(lat) + ω_en) + (0, 0, w),
+        //   ω_en = (V sin ψ / a, -V cos ψ / R_M0, -V sin ψ tan(lat) / a),
+        //   accel = (0, ρ w², 0) + R_z(-ψ) ((2 ω_ie + ω_en) × v) - (0, 0, γ_e),
+        // the kinematic part being pure centripetal acceleration in the body frame.
+        let (rho, w) = (50.0, 0.2);
+        let tr = AnalyticTrajectory {
+            origin: Geodetic::new(0.0, 0.3, 0.0),
+            north: Signal {
+                poly: vec![],
+                sines: vec![(rho, w, 0.0)],
+            },
+            east: Signal {
+                poly: vec![rho],
+                sines: vec![(-rho, w, std::f64::consts::FRAC_PI_2)],
+            },
+            up: Signal::constant(0.0),
+            roll: Signal::constant(0.0),
+            pitch_offset: Signal::constant(0.0),
+            start: 0.0,
+            end: 100.0,
+        };
+        let (a, rm, om, v) = (wgs84::A, wgs84::A * (1.0 - wgs84::E2), wgs84::OMEGA_IE, rho * w);
+        for t in [0.0, 3.0, 17.5, 40.0, 77.0] {
+            let psi = w * t;
+            let (s, c) = psi.sin_cos();
+            let lat = rho * s / rm;
+            let rz_t = |x: Vector3<f64>| Vector3::new(c * x.x + s * x.y, -s * x.x + c * x.y, x.z);
+            let wie = Vector3::new(om * lat.cos(), 0.0, -om * lat.sin());
+            let wen = Vector3::new(v * s / a, -v * c / rm, -v * s * lat.tan() / a);
+            let vel = Vector3::new(v * c, v * s, 0.0);
+            let gyro_true = rz_t(wie + wen) + Vector3::new(0.0, 0.0, w);
+            let accel_true =
+                Vector3::new(0.0, rho * w * w, -wgs84::GAMMA_E) + rz_t((2.0 * wie + wen).cross(&vel));
+            let (g, f) = tr.state(t).unwrap().ideal_rates();
+            assert!((g - gyro_true).norm() < 1e-9 * w, "t {t}: {g} vs {gyro_true}");
+            assert!((f - accel_true).norm() < 1e-9, "t {t}: {f} vs {accel_true}");
         }
     }
 
