@@ -6,8 +6,8 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use nalgebra::Vector3;
 use std::hint::black_box;
 use vimu_core::{
-    AnalyticTrajectory, Curvilinear, Euler, Geodetic, IncrementSample, LocalPoseSample, Mechanizer, NavState,
-    Quadrature, SplineTrajectory, Trajectory, ideal_increments, uniform_times,
+    AnalyticTrajectory, Euler, Geodetic, IncrementSample, Mechanizer, NavState, Quadrature, SplineTrajectory,
+    ideal_increments, uniform_times,
 };
 
 fn increments(n: usize, dt: f64) -> Vec<IncrementSample> {
@@ -60,22 +60,10 @@ fn bench_ideal_increments(c: &mut Criterion) {
     let tr = AnalyticTrajectory::test_drive();
     let times = uniform_times(100.0, 0.005, n).unwrap();
     // The same path as 1 kHz local samples through the spline trajectory.
-    let frame = Curvilinear::new(tr.origin);
-    let samples: Vec<LocalPoseSample> = uniform_times(99.0, 0.001, 7000)
-        .unwrap()
-        .iter()
-        .map(|&t| {
-            let p = tr.state(t).unwrap();
-            let ned = Vector3::new(tr.north.eval(t).0, tr.east.eval(t).0, -tr.up.eval(t).0);
-            LocalPoseSample {
-                t,
-                ned,
-                att: p.att,
-                rate_nb_body: None,
-            }
-        })
-        .collect();
-    let sp = SplineTrajectory::from_local(frame, &samples).unwrap();
+    let samples = tr
+        .local_samples(&uniform_times(99.0, 0.001, 7000).unwrap(), false)
+        .unwrap();
+    let sp = SplineTrajectory::from_local(tr.frame(), &samples).unwrap();
     let mut g = c.benchmark_group("ideal_increments");
     g.throughput(Throughput::Elements(n as u64));
     g.bench_function("analytic_1k_at_200hz", |b| {

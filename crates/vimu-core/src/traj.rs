@@ -386,6 +386,35 @@ impl AnalyticTrajectory {
     }
 }
 
+impl AnalyticTrajectory {
+    /// The curvilinear frame the trajectory is defined in.
+    pub fn frame(&self) -> Curvilinear {
+        Curvilinear::new(self.origin)
+    }
+
+    /// Samples at `times` in the trajectory's curvilinear frame, as a physics engine would
+    /// record them (body rates included when `with_rates`): test input for
+    /// [`SplineTrajectory::from_local`].
+    pub fn local_samples(
+        &self,
+        times: &[f64],
+        with_rates: bool,
+    ) -> Result<Vec<LocalPoseSample>, TrajectoryError> {
+        times
+            .iter()
+            .map(|&t| {
+                let p = self.state(t)?;
+                Ok(LocalPoseSample {
+                    t,
+                    ned: Vector3::new(self.north.eval(t).0, self.east.eval(t).0, -self.up.eval(t).0),
+                    att: p.att,
+                    rate_nb_body: with_rates.then_some(p.rate_nb_body),
+                })
+            })
+            .collect()
+    }
+}
+
 impl Trajectory for AnalyticTrajectory {
     fn start_time(&self) -> f64 {
         self.start
@@ -1106,22 +1135,9 @@ mod tests {
     ) -> SplineTrajectory {
         let n = ((t1 - t0) * rate).round() as usize;
         let times = uniform_times(t0, 1.0 / rate, n).unwrap();
-        let frame = Curvilinear::new(tr.origin);
         if local {
-            let samples: Vec<LocalPoseSample> = times
-                .iter()
-                .map(|&t| {
-                    let p = tr.state(t).unwrap();
-                    let ned = Vector3::new(tr.north.eval(t).0, tr.east.eval(t).0, -tr.up.eval(t).0);
-                    LocalPoseSample {
-                        t,
-                        ned,
-                        att: p.att,
-                        rate_nb_body: with_rates.then_some(p.rate_nb_body),
-                    }
-                })
-                .collect();
-            SplineTrajectory::from_local(frame, &samples).unwrap()
+            let samples = tr.local_samples(&times, with_rates).unwrap();
+            SplineTrajectory::from_local(tr.frame(), &samples).unwrap()
         } else {
             let samples: Vec<PoseSample> = times
                 .iter()
