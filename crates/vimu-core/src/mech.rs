@@ -51,6 +51,18 @@ pub struct NavState {
     pub att: UnitQuaternion<f64>,
 }
 
+impl NavState {
+    /// Attitude as yaw-pitch-roll (ZYX, body to NED).
+    pub fn euler(&self) -> crate::attitude::Euler {
+        crate::attitude::Euler::from_quat(&self.att)
+    }
+
+    /// Body-to-NED direction cosine matrix C_b^n.
+    pub fn dcm(&self) -> nalgebra::Matrix3<f64> {
+        self.att.to_rotation_matrix().into_inner()
+    }
+}
+
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum MechError {
     #[error("increment at t = {t} s: interval {dt} s is not a positive finite number")]
@@ -226,6 +238,16 @@ mod tests {
             dtheta: cnb * earth_rate_ned(s.pos.lat) * dt,
             dvel: cnb * Vector3::new(0.0, 0.0, -normal_gravity(s.pos.lat, s.pos.h)) * dt,
         }
+    }
+
+    #[test]
+    fn nav_state_views_agree_with_the_attitude() {
+        let s = start(30.0);
+        let e = s.euler();
+        let truth = Euler::from_degrees(1.0, -2.0, 40.0);
+        assert!((e.roll - truth.roll).abs() < 1e-14 && (e.pitch - truth.pitch).abs() < 1e-14);
+        assert!((e.yaw - truth.yaw).abs() < 1e-14);
+        assert!((s.dcm() - truth.to_dcm()).norm() < 1e-15);
     }
 
     #[test]

@@ -1003,6 +1003,20 @@ mod tests {
     }
 
     #[test]
+    fn quadrature_has_converged() {
+        // One sub-step against sixteen: the increments must agree to rounding, so the
+        // quadrature adds nothing to the round-trip error.
+        let tr = AnalyticTrajectory::test_drive();
+        let times = uniform_times(250.0, 0.005, 400).unwrap();
+        let a = ideal_increments(&tr, &times, Quadrature { substeps: 1 }).unwrap();
+        let b = ideal_increments(&tr, &times, Quadrature { substeps: 16 }).unwrap();
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x.dtheta - y.dtheta).norm() < 1e-13 * y.dtheta.norm().max(1e-6));
+            assert!((x.dvel - y.dvel).norm() < 1e-13 * y.dvel.norm());
+        }
+    }
+
+    #[test]
     fn signal_derivatives_match_finite_differences() {
         let s = Signal {
             poly: vec![1.0, -2.0, 0.5, 0.1],
