@@ -181,8 +181,7 @@ impl AtomicFile {
                 .map_err(|e| Error::io(&self.tmp_path, e.into_error()))?;
             f.sync_all().map_err(|e| Error::io(&self.tmp_path, e))?;
         }
-        std::fs::rename(&self.tmp_path, &self.final_path)
-            .map_err(|e| Error::io(&self.final_path, e))?;
+        std::fs::rename(&self.tmp_path, &self.final_path).map_err(|e| Error::io(&self.final_path, e))?;
         Ok(self.final_path.clone())
     }
 }
@@ -218,11 +217,7 @@ pub(crate) fn numeric_row<'a>(
 ) -> Result<bool> {
     use crate::validate::{FindingKind, bad_row};
     delim.split(line, fields);
-    let need = idx
-        .iter()
-        .max()
-        .map_or(0, |m| m + 1)
-        .max(n_fields.unwrap_or(0));
+    let need = idx.iter().max().map_or(0, |m| m + 1).max(n_fields.unwrap_or(0));
     if fields.len() < need {
         let n = fields.len();
         bad_row(ck, FindingKind::ShortRow, line_no, || {

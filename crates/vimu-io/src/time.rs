@@ -76,10 +76,7 @@ mod tests {
     #[test]
     fn gps_epoch_is_day_3657_after_unix_epoch() {
         assert_eq!(days_from_civil(1980, 1, 6), 3657);
-        assert_eq!(
-            days_from_civil(1980, 1, 6) as f64 * 86_400.0,
-            GPS_EPOCH_UNIX_S
-        );
+        assert_eq!(days_from_civil(1980, 1, 6) as f64 * 86_400.0, GPS_EPOCH_UNIX_S);
         assert_eq!(civil_from_days(3657), (1980, 1, 6));
         for z in [-800_000i64, -1, 0, 1, 59, 60, 11_016, 20_277, 2_000_000] {
             let (y, m, d) = civil_from_days(z);
@@ -100,13 +97,7 @@ mod tests {
 
     #[test]
     fn week_sow_round_trip_is_exact() {
-        for t in [
-            0.0,
-            604_799.999,
-            604_800.0,
-            1_436_038_461.854_003,
-            1.3e9 + 0.1,
-        ] {
+        for t in [0.0, 604_799.999, 604_800.0, 1_436_038_461.854_003, 1.3e9 + 0.1] {
             let (w, s) = gps_to_week_sow(t);
             assert!((0.0..SECONDS_PER_WEEK).contains(&s));
             assert_eq!(week_sow_to_gps(w, s), t);

@@ -343,10 +343,7 @@ pub(crate) fn position_ok(
     let range = if lat.abs() > PI / 2.0 {
         Some(format!("latitude {}° beyond ±90°", lat.to_degrees()))
     } else if !(-PI..=2.0 * PI).contains(&lon) {
-        Some(format!(
-            "longitude {}° outside -180°..360°",
-            lon.to_degrees()
-        ))
+        Some(format!("longitude {}° outside -180°..360°", lon.to_degrees()))
     } else {
         stds.iter()
             .find(|s| **s < 0.0)
@@ -354,12 +351,7 @@ pub(crate) fn position_ok(
     };
     match range {
         Some(what) => {
-            ck.defect(
-                FindingKind::OutOfRange,
-                Some(line),
-                || what,
-                Action::Dropped,
-            )?;
+            ck.defect(FindingKind::OutOfRange, Some(line), || what, Action::Dropped)?;
             Ok(false)
         }
         None => Ok(true),
@@ -439,9 +431,12 @@ pub(crate) struct ImuRow {
 }
 
 /// The IMU part of the pass, after parsing: values, time order, rate, units, saturation.
+/// `dt_from_stamps`: increments whose file has no interval column; the interval becomes the
+/// stamp difference after time ordering (the first sample takes the second one's).
 pub(crate) fn check_imu_rows(
     rows: Vec<ImuRow>,
     increments: bool,
+    dt_from_stamps: bool,
     ck: &mut Checker,
 ) -> Result<Vec<ImuRow>> {
     // Non-finite values and bad intervals.
@@ -449,9 +444,7 @@ pub(crate) fn check_imu_rows(
     for r in rows {
         let vals = [r.t, r.g[0], r.g[1], r.g[2], r.a[0], r.a[1], r.a[2]];
         if let Some(k) = vals.iter().position(|v| !v.is_finite()) {
-            const NAMES: [&str; 7] = [
-                "time", "gyro x", "gyro y", "gyro z", "acc x", "acc y", "acc z",
-            ];
+            const NAMES: [&str; 7] = ["time", "gyro x", "gyro y", "gyro z", "acc x", "acc y", "acc z"];
             ck.defect(
                 FindingKind::NonFinite,
                 Some(r.line),
@@ -460,7 +453,7 @@ pub(crate) fn check_imu_rows(
             )?;
             continue;
         }
-        if increments && !(r.dt.is_finite() && r.dt > 0.0) {
+        if increments && !dt_from_stamps && !(r.dt.is_finite() && r.dt > 0.0) {
             ck.defect(
                 FindingKind::BadInterval,
                 Some(r.line),
@@ -473,11 +466,20 @@ pub(crate) fn check_imu_rows(
     }
     let mut rows = time_order(clean, |r| r.t, |r| r.line, ck)?;
     if rows.is_empty() {
-        return Err(ck.fatal(
-            FindingKind::EmptyFile,
-            None,
-            "no valid IMU samples".to_string(),
-        ));
+        return Err(ck.fatal(FindingKind::EmptyFile, None, "no valid IMU samples".to_string()));
+    }
+    if increments && dt_from_stamps {
+        if rows.len() < 2 {
+            return Err(ck.fatal(
+                FindingKind::EmptyFile,
+                None,
+                "increments without an interval column need two samples to know the interval".into(),
+            ));
+        }
+        for k in (1..rows.len()).rev() {
+            rows[k].dt = rows[k].t - rows[k - 1].t;
+        }
+        rows[0].dt = rows[1].dt;
     }
     let times: Vec<f64> = rows.iter().map(|r| r.t).collect();
     let lines: Vec<usize> = rows.iter().map(|r| r.line).collect();

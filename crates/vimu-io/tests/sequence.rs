@@ -61,11 +61,7 @@ fn imu_rates_round_trip_bit_identical() {
 fn imu_increments_round_trip_bit_identical() {
     let d = TempDir::new("seq");
     let s = increments(2000);
-    write_imu(
-        d.join("imu_reference.csv"),
-        &ImuSeries::Increments(s.clone()),
-    )
-    .unwrap();
+    write_imu(d.join("imu_reference.csv"), &ImuSeries::Increments(s.clone())).unwrap();
     match read_imu(d.join("imu_reference.csv")).unwrap() {
         ImuSeries::Increments(r) => same_increments(&s, &r),
         _ => panic!("increment header must read as increments"),
@@ -238,11 +234,7 @@ fn whole_sequence_writes_and_opens() {
         &(0..8).map(|k| fix(k, true)).collect::<Vec<_>>(),
     )
     .unwrap();
-    write_truth(
-        dir.join("truth.csv"),
-        &(0..400).map(truth).collect::<Vec<_>>(),
-    )
-    .unwrap();
+    write_truth(dir.join("truth.csv"), &(0..400).map(truth).collect::<Vec<_>>()).unwrap();
     let s = Sequence::open(&dir).unwrap();
     assert_eq!(s.meta, m);
     assert_eq!(s.read_imu(ImuRole::Lowcost).unwrap().unwrap().len(), 400);
@@ -284,10 +276,7 @@ fn imu_writer_is_atomic() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     assert_eq!(names.len(), 1);
-    assert!(
-        names[0].starts_with(".imu_lowcost.csv.partial"),
-        "{names:?}"
-    );
+    assert!(names[0].starts_with(".imu_lowcost.csv.partial"), "{names:?}");
     assert_eq!(w.count(), 50_000);
     assert_eq!(w.finish().unwrap(), p);
     assert_eq!(read_imu(&p).unwrap().len(), 50_000);
@@ -307,18 +296,10 @@ fn imu_writer_refuses_bad_samples() {
     let mut w = ImuWriter::create(d.join("a.csv"), ImuKind::Rates).unwrap();
     let mut s = rates(2);
     w.push_rate(&s[1]).unwrap();
-    assert!(matches!(
-        w.push_rate(&s[0]),
-        Err(Error::Write { index: 1, .. })
-    ));
+    assert!(matches!(w.push_rate(&s[0]), Err(Error::Write { index: 1, .. })));
     s[1].t += 1.0;
     s[1].gyro.y = f64::NAN;
-    assert!(
-        w.push_rate(&s[1])
-            .unwrap_err()
-            .to_string()
-            .contains("non-finite")
-    );
+    assert!(w.push_rate(&s[1]).unwrap_err().to_string().contains("non-finite"));
     assert!(w.push_increment(&increments(1)[0]).is_err());
 }
 

@@ -1,1 +1,22 @@
 //! Readers and writers for the formats that users bring.
+
+pub mod generic;
+pub mod kfgins;
+pub mod npy;
+pub mod rtklib;
+pub mod smartpnt;
+
+pub use generic::{
+    AccelUnit, AngleUnit, Column, ColumnMap, HeaderMode, TextImuSpec, TimeInput, read_text_imu,
+    write_text_imu,
+};
+pub use kfgins::{
+    read_kfgins_gnss, read_kfgins_imu, read_kfgins_truth, write_kfgins_gnss, write_kfgins_imu,
+    write_kfgins_truth,
+};
+pub use npy::{npy_bytes, read_npy, write_npy};
+pub use rtklib::read_rtklib_pos;
+pub use smartpnt::{
+    ImrHeader, SmartPntRover, read_ie_truth, read_imr, read_smartpnt_readme, write_ie_truth, write_imr,
+    write_smartpnt_readme,
+};

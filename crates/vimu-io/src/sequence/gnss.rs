@@ -120,19 +120,28 @@ pub(crate) fn deg_for(rad: f64) -> f64 {
     exact_preimage(rad, rad.to_degrees(), f64::to_radians)
 }
 
-/// The GNSS part of the validation pass: values, ranges, time order, gaps.
-pub(crate) fn check_fixes(rows: Vec<(usize, GnssFix)>, ck: &mut Checker) -> Result<Vec<GnssFix>> {
+/// The GNSS part of the validation pass (values, ranges, time order, gaps), closing the
+/// report. No data rows at all is an `EmptyFile` error.
+pub(crate) fn check_fixes(
+    rows: Vec<(usize, GnssFix)>,
+    mut ck: Checker,
+) -> Result<(Vec<GnssFix>, ValidationReport)> {
+    if ck.report.rows_read == 0 {
+        return Err(ck.fatal(FindingKind::EmptyFile, None, "no data rows".into()));
+    }
     let mut clean = Vec::with_capacity(rows.len());
     for (line, f) in rows {
         let mut stds: Vec<f64> = f.std_ned.iter().copied().collect();
         stds.extend(f.std_vel.iter().flat_map(|v| v.iter().copied()));
         let mut vals = vec![f.t, f.lat, f.lon, f.h];
         vals.extend(f.vel_ned.iter().flat_map(|v| v.iter().copied()));
-        if position_ok(ck, line, &vals, f.lat, f.lon, &stds)? {
+        if position_ok(&mut ck, line, &vals, f.lat, f.lon, &stds)? {
             clean.push((line, f));
         }
     }
-    order_and_rate(clean, |f| f.t, "GNSS fixes", ck)
+    let fixes = order_and_rate(clean, |f| f.t, "GNSS fixes", &mut ck)?;
+    let n = fixes.len();
+    Ok((fixes, ck.finish(n)))
 }
 
 /// Reads `gnss.csv` strictly.
@@ -164,9 +173,7 @@ pub fn read_gnss_with(
                 FindingKind::LongRow
             };
             let found = f.len();
-            bad_row(&mut ck, kind, ln, || {
-                format!("{found} fields, {n} expected")
-            })?;
+            bad_row(&mut ck, kind, ln, || format!("{found} fields, {n} expected"))?;
             continue;
         }
         let mut num = [0.0; 15];
@@ -196,10 +203,7 @@ pub fn read_gnss_with(
         let Ok(num_sats) = f[8].parse::<u32>() else {
             let s = f[8];
             bad_row(&mut ck, FindingKind::NonNumeric, ln, || {
-                format!(
-                    "number of satellites {:?} is not a whole number",
-                    truncate(s)
-                )
+                format!("number of satellites {:?} is not a whole number", truncate(s))
             })?;
             continue;
         };
@@ -226,16 +230,7 @@ pub fn read_gnss_with(
             },
         ));
     }
-    if ck.report.rows_read == 0 {
-        return Err(ck.fatal(
-            FindingKind::EmptyFile,
-            None,
-            "header but no data rows".into(),
-        ));
-    }
-    let fixes = check_fixes(rows, &mut ck)?;
-    let n = fixes.len();
-    Ok((fixes, ck.finish(n)))
+    check_fixes(rows, ck)
 }
 
 /// Writes fixes one by one into a temporary file renamed into place by `finish`.
@@ -293,9 +288,7 @@ impl GnssWriter {
 
 /// Writes `gnss.csv`; velocity columns when any fix has a velocity.
 pub fn write_gnss(path: impl AsRef<Path>, fixes: &[GnssFix]) -> Result<()> {
-    let with_vel = fixes
-        .iter()
-        .any(|f| f.vel_ned.is_some() || f.std_vel.is_some());
+    let with_vel = fixes.iter().any(|f| f.vel_ned.is_some() || f.std_vel.is_some());
     let mut w = GnssWriter::create(path, with_vel)?;
     for f in fixes {
         w.push(f)?;

@@ -8,13 +8,10 @@ use vimu_core::{ImuSeries, IncrementSample, RateSample};
 
 use crate::error::{Error, Result};
 use crate::text::{Delimiter, RowWriter, data_lines, match_header, numeric_row, read_text};
-use crate::validate::{
-    Checker, FindingKind, ImuRow, ValidationConfig, ValidationReport, check_imu_rows,
-};
+use crate::validate::{Checker, FindingKind, ImuRow, ValidationConfig, ValidationReport, check_imu_rows};
 
 /// Header of a rate IMU file.
-pub const RATE_HEADER: &str =
-    "t_s,gyro_x_rad_s,gyro_y_rad_s,gyro_z_rad_s,acc_x_m_s2,acc_y_m_s2,acc_z_m_s2";
+pub const RATE_HEADER: &str = "t_s,gyro_x_rad_s,gyro_y_rad_s,gyro_z_rad_s,acc_x_m_s2,acc_y_m_s2,acc_z_m_s2";
 /// Header of an increment IMU file.
 pub const INCREMENT_HEADER: &str =
     "t_s,dt_s,dtheta_x_rad,dtheta_y_rad,dtheta_z_rad,dvel_x_m_s,dvel_y_m_s,dvel_z_m_s";
@@ -122,13 +119,9 @@ pub fn read_imu_with(
         });
     }
     if rows.is_empty() && ck.report.rows_read == 0 {
-        return Err(ck.fatal(
-            FindingKind::EmptyFile,
-            None,
-            "header but no data rows".into(),
-        ));
+        return Err(ck.fatal(FindingKind::EmptyFile, None, "header but no data rows".into()));
     }
-    let rows = check_imu_rows(rows, kind == ImuKind::Increments, &mut ck)?;
+    let rows = check_imu_rows(rows, kind == ImuKind::Increments, false, &mut ck)?;
     let n = rows.len();
     Ok((rows_to_series(rows, kind), ck.finish(n)))
 }

@@ -4,8 +4,11 @@
 //! it names (IMU CSV files, `gnss.csv`, `truth.csv`). See `docs/formats.md`.
 
 mod gnss;
+pub(crate) use gnss::{check_fixes, deg_for};
 mod imu;
+pub(crate) use imu::rows_to_series;
 mod truth;
+pub(crate) use truth::check_truth;
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -18,12 +21,9 @@ use crate::text::write_atomic;
 use crate::validate::{ValidationConfig, ValidationReport};
 
 pub use gnss::{
-    GNSS_HEADER, GNSS_VEL_HEADER, GnssFix, GnssStatus, GnssWriter, read_gnss, read_gnss_with,
-    write_gnss,
+    GNSS_HEADER, GNSS_VEL_HEADER, GnssFix, GnssStatus, GnssWriter, read_gnss, read_gnss_with, write_gnss,
 };
-pub use imu::{
-    INCREMENT_HEADER, ImuKind, ImuWriter, RATE_HEADER, read_imu, read_imu_with, write_imu,
-};
+pub use imu::{INCREMENT_HEADER, ImuKind, ImuWriter, RATE_HEADER, read_imu, read_imu_with, write_imu};
 pub use truth::{TRUTH_HEADER, TruthSample, TruthWriter, read_truth, read_truth_with, write_truth};
 
 /// The metadata file of a sequence.
@@ -52,9 +52,7 @@ impl TryFrom<GeneratorRepr> for Generator {
             GeneratorRepr::Name(s) => Err(format!(
                 "generator {s:?}: write \"real\" or {{ program = \"...\", version = \"...\" }}"
             )),
-            GeneratorRepr::Program { program, version } => {
-                Ok(Generator::Program { program, version })
-            }
+            GeneratorRepr::Program { program, version } => Ok(Generator::Program { program, version }),
         }
     }
 }
@@ -228,8 +226,7 @@ impl SequenceMeta {
                 bad.push(format!("{n} IMUs have role {role:?}; at most one may"));
             }
         }
-        let mut all: Vec<(&str, &str)> =
-            self.imu.iter().map(|e| (e.file.as_str(), "imu")).collect();
+        let mut all: Vec<(&str, &str)> = self.imu.iter().map(|e| (e.file.as_str(), "imu")).collect();
         all.extend(self.gnss.iter().map(|g| (g.file.as_str(), "gnss")));
         all.extend(self.truth.iter().map(|t| (t.file.as_str(), "truth")));
         for (f, what) in &all {
@@ -299,17 +296,14 @@ impl Sequence {
             what,
         };
         let meta_path = dir.join(META_FILE);
-        let text = std::fs::read_to_string(&meta_path)
-            .map_err(|e| err(format!("cannot read {META_FILE}: {e}")))?;
+        let text =
+            std::fs::read_to_string(&meta_path).map_err(|e| err(format!("cannot read {META_FILE}: {e}")))?;
         let meta = SequenceMeta::from_toml(&text).map_err(|e| err(format!("{META_FILE}: {e}")))?;
         meta.check().map_err(|e| err(format!("{META_FILE}: {e}")))?;
         let mut names: Vec<&str> = meta.imu.iter().map(|e| e.file.as_str()).collect();
         names.extend(meta.gnss.iter().map(|g| g.file.as_str()));
         names.extend(meta.truth.iter().map(|t| t.file.as_str()));
-        let missing: Vec<&str> = names
-            .into_iter()
-            .filter(|f| !dir.join(f).is_file())
-            .collect();
+        let missing: Vec<&str> = names.into_iter().filter(|f| !dir.join(f).is_file()).collect();
         if !missing.is_empty() {
             return Err(err(format!(
                 "{META_FILE} names files that are not there: {}",
@@ -389,8 +383,5 @@ pub fn list_sequences(dataset: impl AsRef<Path>) -> Result<Vec<PathBuf>> {
 
 /// Opens every sequence of a data set.
 pub fn open_dataset(dataset: impl AsRef<Path>) -> Result<Vec<Sequence>> {
-    list_sequences(dataset)?
-        .into_iter()
-        .map(Sequence::open)
-        .collect()
+    list_sequences(dataset)?.into_iter().map(Sequence::open).collect()
 }

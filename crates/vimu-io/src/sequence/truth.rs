@@ -29,11 +29,15 @@ pub struct TruthSample {
 pub const TRUTH_HEADER: &str =
     "t_s,lat_deg,lon_deg,h_m,vel_n_m_s,vel_e_m_s,vel_d_m_s,roll_deg,pitch_deg,yaw_deg";
 
-/// The truth part of the validation pass.
+/// The truth part of the validation pass, closing the report. No data rows at all is an
+/// `EmptyFile` error.
 pub(crate) fn check_truth(
     rows: Vec<(usize, TruthSample)>,
-    ck: &mut Checker,
-) -> Result<Vec<TruthSample>> {
+    mut ck: Checker,
+) -> Result<(Vec<TruthSample>, ValidationReport)> {
+    if ck.report.rows_read == 0 {
+        return Err(ck.fatal(FindingKind::EmptyFile, None, "no data rows".into()));
+    }
     let mut clean = Vec::with_capacity(rows.len());
     for (line, s) in rows {
         let v = [
@@ -48,11 +52,13 @@ pub(crate) fn check_truth(
             s.pitch,
             s.yaw,
         ];
-        if position_ok(ck, line, &v, s.lat, s.lon, &[])? {
+        if position_ok(&mut ck, line, &v, s.lat, s.lon, &[])? {
             clean.push((line, s));
         }
     }
-    order_and_rate(clean, |s| s.t, "truth samples", ck)
+    let s = order_and_rate(clean, |s| s.t, "truth samples", &mut ck)?;
+    let n = s.len();
+    Ok((s, ck.finish(n)))
 }
 
 pub fn read_truth(path: impl AsRef<Path>) -> Result<Vec<TruthSample>> {
@@ -100,16 +106,7 @@ pub fn read_truth_with(
             },
         ));
     }
-    if ck.report.rows_read == 0 {
-        return Err(ck.fatal(
-            FindingKind::EmptyFile,
-            None,
-            "header but no data rows".into(),
-        ));
-    }
-    let s = check_truth(rows, &mut ck)?;
-    let n = s.len();
-    Ok((s, ck.finish(n)))
+    check_truth(rows, ck)
 }
 
 /// Writes truth samples one by one into a temporary file renamed into place by `finish`.
@@ -127,8 +124,7 @@ impl TruthWriter {
     pub fn push(&mut self, s: &TruthSample) -> Result<()> {
         self.w.nums(&[s.t, deg_for(s.lat), deg_for(s.lon), s.h]);
         self.w.nums(s.vel_ned.as_slice());
-        self.w
-            .nums(&[deg_for(s.roll), deg_for(s.pitch), deg_for(s.yaw)]);
+        self.w.nums(&[deg_for(s.roll), deg_for(s.pitch), deg_for(s.yaw)]);
         self.w.end_row()
     }
 

@@ -64,9 +64,7 @@ pub fn rates(n: usize) -> Vec<RateSample> {
 
 pub fn increments(n: usize) -> Vec<IncrementSample> {
     let r = rates(n + 1);
-    (1..=n)
-        .map(|k| r[k].to_increment(r[k].t - r[k - 1].t))
-        .collect()
+    (1..=n).map(|k| r[k].to_increment(r[k].t - r[k - 1].t)).collect()
 }
 
 pub fn bits(v: &Vector3<f64>) -> [u64; 3] {
@@ -101,4 +99,15 @@ pub fn real_data(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../../shared/data/real")
         .join(rel)
+}
+
+/// Sets each interval to the stamp difference (the first to the second's), as formats
+/// without an interval column (KF-GINS, IMR) reconstruct them.
+pub fn stamp_intervals(inc: &mut [IncrementSample]) {
+    for k in (1..inc.len()).rev() {
+        inc[k].dt = inc[k].t - inc[k - 1].t;
+    }
+    if inc.len() > 1 {
+        inc[0].dt = inc[1].dt;
+    }
 }
