@@ -186,8 +186,7 @@ fn second_difference_sum(c: &[f64], m: usize, stride: usize, n: usize) -> f64 {
                     *slot += v * v;
                 }
             }
-            let mut s =
-                ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+            let mut s = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
             for ((xa, xb), xd) in ra.iter().zip(rb).zip(rd) {
                 let v = xd - 2.0 * xb + xa;
                 s += v * v;
@@ -338,10 +337,7 @@ impl AllanCurve {
                     return 0;
                 }
                 let (a, b) = (i.saturating_sub(1), (i + 1).min(p.len() - 1));
-                let (va, vb) = (
-                    p[a].avar.max(f64::MIN_POSITIVE),
-                    p[b].avar.max(f64::MIN_POSITIVE),
-                );
+                let (va, vb) = (p[a].avar.max(f64::MIN_POSITIVE), p[b].avar.max(f64::MIN_POSITIVE));
                 let mu = (vb.ln() - va.ln()) / (p[b].tau.ln() - p[a].tau.ln());
                 let local = ci::alpha_from_avar_slope(mu);
                 if self.samples / p[i].m >= 30 {

@@ -27,10 +27,7 @@ pub enum AllanError {
     },
     /// An I/O failure on a file.
     #[error("{}: {source}", file.display())]
-    Io {
-        file: PathBuf,
-        source: std::io::Error,
-    },
+    Io { file: PathBuf, source: std::io::Error },
     /// A profile file that does not parse or does not make sense.
     #[error("{}: {problem}", file.display())]
     Profile { file: PathBuf, problem: String },

@@ -4,18 +4,30 @@
 //!
 //! - [`profile`]: [`SensorProfile`] TOML types (`scenarios/profiles/*.toml`).
 //! - [`synth`]: [`ErrorModel`] (`new(&profile, rate_hz, seed)`, `apply(gyro, accel)`), [`synthesize_static`].
+//! - [`avar`]: [`allan_deviation`] (overlapping = allantools `oadev`, non-overlapping = `adev`),
+//!   octave or log-spaced τ grids; [`ci`]: EDF and χ² confidence intervals.
+//! - [`fit`]: [`fit_noise`] (weighted NNLS of Q, N, B, K, R with uncertainties), [`slope_reading`].
+//! - [`csvio`]: [`read_imu_csv`]; [`analysis`]: [`analyze`] and the exports (`allan.csv`,
+//!   `noise.toml`, Kalibr `imu.yaml`, SVG plot).
 
+pub mod analysis;
 pub mod avar;
 pub mod ci;
+pub mod csvio;
 pub mod error;
+pub mod fit;
+mod plot;
 pub mod profile;
 pub mod synth;
 pub mod units;
 
+pub use analysis::{Analysis, CHANNELS, ChannelResult, analyze};
 pub use avar::{
     AllanCurve, AllanOptions, AllanPoint, Estimator, TauGrid, allan_deviation, allan_deviation_many,
 };
+pub use csvio::{CsvLayout, ImuTable, read_imu_csv};
 pub use error::{AllanError, Result};
+pub use fit::{FitOptions, NoiseFit, SlopeReading, TermFit, fit_noise, slope_reading};
 pub use profile::{
     AccelNoise, AccelSpec, BiasInstabilityModel, GyroNoise, GyroSpec, NoiseTerms, SensorProfile,
 };

@@ -236,10 +236,7 @@ fn check_model(m: &BiasInstabilityModel, what: &'static str) -> Result<()> {
             tau_max_s,
             terms_per_decade,
         } => {
-            if !(tau_min_s.is_finite()
-                && tau_max_s.is_finite()
-                && tau_min_s > 0.0
-                && tau_max_s >= tau_min_s)
+            if !(tau_min_s.is_finite() && tau_max_s.is_finite() && tau_min_s > 0.0 && tau_max_s >= tau_min_s)
             {
                 return Err(AllanError::param(
                     what,
@@ -329,14 +326,8 @@ impl SensorProfile {
         }
         check_terms(&self.gyro.noise.si(), "gyro.noise")?;
         check_terms(&self.accel.noise.si(), "accel.noise")?;
-        check_model(
-            &self.gyro.bias_instability_model,
-            "gyro.bias_instability_model",
-        )?;
-        check_model(
-            &self.accel.bias_instability_model,
-            "accel.bias_instability_model",
-        )?;
+        check_model(&self.gyro.bias_instability_model, "gyro.bias_instability_model")?;
+        check_model(&self.accel.bias_instability_model, "accel.bias_instability_model")?;
         check_nonneg(&self.gyro.turn_on_bias_deg_h, "gyro.turn_on_bias_deg_h")?;
         check_nonneg(&self.gyro.scale_factor_ppm, "gyro.scale_factor_ppm")?;
         check_nonneg(
@@ -391,14 +382,10 @@ mod tests {
         let ok = "name = \"x\"\nsample_rate_hz = 100.0\n";
         assert!(SensorProfile::from_toml_str(ok).is_ok());
         assert!(SensorProfile::from_toml_str("name = \"x\"\nsample_rate_hz = 0.0\n").is_err());
-        assert!(
-            SensorProfile::from_toml_str("name = \"x\"\nsample_rate_hz = 1.0\narw = 3\n").is_err()
-        );
-        let neg =
-            "name = \"x\"\nsample_rate_hz = 1.0\n[gyro.noise]\narw_deg_sqrt_h = [-1.0, 0.0, 0.0]\n";
+        assert!(SensorProfile::from_toml_str("name = \"x\"\nsample_rate_hz = 1.0\narw = 3\n").is_err());
+        let neg = "name = \"x\"\nsample_rate_hz = 1.0\n[gyro.noise]\narw_deg_sqrt_h = [-1.0, 0.0, 0.0]\n";
         assert!(SensorProfile::from_toml_str(neg).is_err());
-        let typo =
-            "name = \"x\"\nsample_rate_hz = 1.0\n[gyro.noise]\narw_deg_h = [1.0, 0.0, 0.0]\n";
+        let typo = "name = \"x\"\nsample_rate_hz = 1.0\n[gyro.noise]\narw_deg_h = [1.0, 0.0, 0.0]\n";
         assert!(SensorProfile::from_toml_str(typo).is_err());
     }
 }

@@ -122,12 +122,7 @@ pub fn bias_instability_terms(b: f64, model: &BiasInstabilityModel) -> Vec<(f64,
 /// Theoretical Allan variance at τ of one axis synthesized from `terms` with `model`
 /// (exact for the Gauss-Markov terms of continuous processes; the discrete white and
 /// random-walk terms match for τ ≫ 1/rate).
-pub fn theoretical_avar(
-    terms: &NoiseTerms,
-    model: &BiasInstabilityModel,
-    axis: usize,
-    tau: f64,
-) -> f64 {
+pub fn theoretical_avar(terms: &NoiseTerms, model: &BiasInstabilityModel, axis: usize, tau: f64) -> f64 {
     let mut v = 3.0 * terms.q[axis].powi(2) / (tau * tau)
         + terms.n[axis].powi(2) / tau
         + terms.k[axis].powi(2) * tau / 3.0
@@ -182,9 +177,7 @@ fn draw_matrix(rng: &mut ChaCha8Rng, sf_sd: [f64; 3], mis_sd: f64) -> [[f64; 3];
         }
     }
     // (I + diag(s))·(I + A)
-    std::array::from_fn(|i| {
-        std::array::from_fn(|j| (1.0 + s[i]) * (if i == j { 1.0 } else { a[i][j] }))
-    })
+    std::array::from_fn(|i| std::array::from_fn(|j| (1.0 + s[i]) * (if i == j { 1.0 } else { a[i][j] })))
 }
 
 fn mat_vec(m: &[[f64; 3]; 3], v: [f64; 3]) -> [f64; 3] {
@@ -309,11 +302,7 @@ impl Biquad {
 }
 
 fn quantize(v: f64, lsb: f64) -> f64 {
-    if lsb > 0.0 {
-        (v / lsb).round() * lsb
-    } else {
-        v
-    }
+    if lsb > 0.0 { (v / lsb).round() * lsb } else { v }
 }
 
 /// Sample-by-sample IMU error model: `ErrorModel::new(&profile, rate_hz, seed)` then
@@ -346,8 +335,7 @@ impl ErrorModel {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let g = &profile.gyro;
         let a = &profile.accel;
-        let gyro_bias =
-            std::array::from_fn(|i| rate_from_deg_h(g.turn_on_bias_deg_h[i]) * normal(&mut rng));
+        let gyro_bias = std::array::from_fn(|i| rate_from_deg_h(g.turn_on_bias_deg_h[i]) * normal(&mut rng));
         let gyro_matrix = draw_matrix(
             &mut rng,
             g.scale_factor_ppm.map(|v| v * 1e-6),
@@ -355,8 +343,7 @@ impl ErrorModel {
         );
         let gs = rate_from_deg_h(g.g_sensitivity_deg_h_per_g) / G0;
         let g_sensitivity = std::array::from_fn(|_| std::array::from_fn(|_| gs * normal(&mut rng)));
-        let accel_bias =
-            std::array::from_fn(|i| acc_from_mg(a.turn_on_bias_mg[i]) * normal(&mut rng));
+        let accel_bias = std::array::from_fn(|i| acc_from_mg(a.turn_on_bias_mg[i]) * normal(&mut rng));
         let accel_matrix = draw_matrix(
             &mut rng,
             a.scale_factor_ppm.map(|v| v * 1e-6),
@@ -371,16 +358,13 @@ impl ErrorModel {
         };
         let dt = 1.0 / rate_hz;
         let (gt, at) = (g.noise.si(), a.noise.si());
-        let gyro = std::array::from_fn(|i| {
-            AxisProcess::new(&gt, &g.bias_instability_model, i, dt, &mut rng)
-        });
-        let accel = std::array::from_fn(|i| {
-            AxisProcess::new(&at, &a.bias_instability_model, i, dt, &mut rng)
-        });
+        let gyro = std::array::from_fn(|i| AxisProcess::new(&gt, &g.bias_instability_model, i, dt, &mut rng));
+        let accel =
+            std::array::from_fn(|i| AxisProcess::new(&at, &a.bias_instability_model, i, dt, &mut rng));
         let filter = match profile.bandwidth_hz {
-            Some(bw) if bw < 0.45 * rate_hz => Some(Box::new(std::array::from_fn(|_| {
-                Biquad::lowpass(bw, rate_hz)
-            }))),
+            Some(bw) if bw < 0.45 * rate_hz => {
+                Some(Box::new(std::array::from_fn(|_| Biquad::lowpass(bw, rate_hz))))
+            }
             _ => None,
         };
         Ok(ErrorModel {
@@ -472,11 +456,7 @@ pub fn synthesize_static(
             accel[i].push(a[i]);
         }
     }
-    Ok(StaticSeries {
-        rate_hz,
-        gyro,
-        accel,
-    })
+    Ok(StaticSeries { rate_hz, gyro, accel })
 }
 
 #[cfg(test)]
@@ -526,10 +506,7 @@ mod tests {
             let mut tau = 4.0;
             while tau < 5e3 {
                 let ratio = theoretical_avar(&terms, &model, 0, tau) / (BI_FLOOR * b * b);
-                assert!(
-                    (ratio - 1.0).abs() < 0.06,
-                    "per={per} tau={tau} ratio={ratio}"
-                );
+                assert!((ratio - 1.0).abs() < 0.06, "per={per} tau={tau} ratio={ratio}");
                 tau *= 1.3;
             }
         }
@@ -584,11 +561,7 @@ mod tests {
         let s = synthesize_static(&p, 10.0, 3, n, [0.0; 3], [0.0; 3]).unwrap();
         let triads = [
             (p.gyro.noise.si(), &p.gyro.bias_instability_model, &s.gyro),
-            (
-                p.accel.noise.si(),
-                &p.accel.bias_instability_model,
-                &s.accel,
-            ),
+            (p.accel.noise.si(), &p.accel.bias_instability_model, &s.accel),
         ];
         for (terms, model, chans) in triads {
             for (axis, y) in chans.iter().enumerate() {

@@ -1,0 +1,355 @@
+//! A small, strict reader for static IMU recordings in CSV (optionally gzip-compressed).
+//!
+//! Default layout: the ADIS16405 files of `shared/data/real/adis16405-static`, header
+//! `t_s,gyro_x_rad_s,gyro_y_rad_s,gyro_z_rad_s,acc_x_m_s2,acc_y_m_s2,acc_z_m_s2`. Other
+//! layouts: name the columns and their units in [`CsvLayout`]. Lines starting with `#`
+//! before the header and blank lines are skipped. Every problem is reported with the file
+//! and the 1-based line number.
+
+use std::io::{BufRead, BufReader, Read};
+use std::path::Path;
+
+use flate2::read::MultiGzDecoder;
+
+use crate::error::{AllanError, Result};
+
+/// Where the columns are and what units they carry.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CsvLayout {
+    /// Time column; `None` when the file has none (then `rate_hz` is required).
+    pub time_col: Option<String>,
+    /// Gyro x, y, z columns.
+    pub gyro_cols: [String; 3],
+    /// Accelerometer x, y, z columns.
+    pub accel_cols: [String; 3],
+    /// Multiply time values by this to get seconds.
+    pub time_to_s: f64,
+    /// Multiply gyro values by this to get rad/s.
+    pub gyro_to_rad_s: f64,
+    /// Multiply accelerometer values by this to get m/s².
+    pub accel_to_m_s2: f64,
+    /// Sample rate (Hz) when there is no time column; with one, a given rate must agree.
+    pub rate_hz: Option<f64>,
+    /// Read at most this many data rows.
+    pub max_rows: Option<usize>,
+    /// Largest allowed relative deviation of a time step from the first one.
+    pub dt_tolerance: f64,
+}
+
+impl Default for CsvLayout {
+    fn default() -> Self {
+        CsvLayout {
+            time_col: Some("t_s".into()),
+            gyro_cols: [
+                "gyro_x_rad_s".into(),
+                "gyro_y_rad_s".into(),
+                "gyro_z_rad_s".into(),
+            ],
+            accel_cols: ["acc_x_m_s2".into(), "acc_y_m_s2".into(), "acc_z_m_s2".into()],
+            time_to_s: 1.0,
+            gyro_to_rad_s: 1.0,
+            accel_to_m_s2: 1.0,
+            rate_hz: None,
+            max_rows: None,
+            dt_tolerance: 0.01,
+        }
+    }
+}
+
+/// A static IMU recording in SI.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImuTable {
+    /// Sample rate (Hz), from the time stamps or the layout.
+    pub rate_hz: f64,
+    /// Gyro x, y, z (rad/s).
+    pub gyro: [Vec<f64>; 3],
+    /// Accelerometer x, y, z (m/s²).
+    pub accel: [Vec<f64>; 3],
+}
+
+impl ImuTable {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.gyro[0].len()
+    }
+    /// No samples.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// The six channels in the order gyro x, y, z, accel x, y, z.
+    pub fn channels(&self) -> [&[f64]; 6] {
+        [
+            &self.gyro[0],
+            &self.gyro[1],
+            &self.gyro[2],
+            &self.accel[0],
+            &self.accel[1],
+            &self.accel[2],
+        ]
+    }
+}
+
+fn open(path: &Path) -> Result<Box<dyn BufRead>> {
+    let mut f = std::fs::File::open(path).map_err(|e| AllanError::io(path, e))?;
+    let mut magic = [0u8; 2];
+    let got = f.read(&mut magic).map_err(|e| AllanError::io(path, e))?;
+    let f = std::fs::File::open(path).map_err(|e| AllanError::io(path, e))?;
+    Ok(if got == 2 && magic == [0x1f, 0x8b] {
+        Box::new(BufReader::with_capacity(1 << 16, MultiGzDecoder::new(f)))
+    } else {
+        Box::new(BufReader::with_capacity(1 << 16, f))
+    })
+}
+
+/// Read a recording.
+pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTable> {
+    let path = path.as_ref();
+    let file = path.to_path_buf();
+    let err = |line: usize, problem: String| AllanError::File {
+        file: file.clone(),
+        line,
+        problem,
+    };
+    if let Some(r) = layout.rate_hz
+        && !(r.is_finite() && r > 0.0)
+    {
+        return Err(AllanError::param("rate_hz", format!("must be > 0, got {r}")));
+    }
+    if layout.time_col.is_none() && layout.rate_hz.is_none() {
+        return Err(AllanError::param(
+            "rate_hz",
+            "needed when the file has no time column",
+        ));
+    }
+    let mut reader = open(path)?;
+    let mut line = String::new();
+    let mut lineno = 0usize;
+    // Header.
+    let header: Vec<String> = loop {
+        line.clear();
+        let n = reader.read_line(&mut line).map_err(|e| AllanError::io(path, e))?;
+        lineno += 1;
+        if n == 0 {
+            return Err(err(0, "no header and no data rows".into()));
+        }
+        let t = line.trim();
+        if t.is_empty() || t.starts_with('#') {
+            continue;
+        }
+        break t.split(',').map(|s| s.trim().to_string()).collect();
+    };
+    let header_line = lineno;
+    let find = |name: &str| {
+        header.iter().position(|h| h == name).ok_or_else(|| {
+            err(
+                header_line,
+                format!("column '{name}' not in header (columns: {})", header.join(",")),
+            )
+        })
+    };
+    let time_idx = layout.time_col.as_deref().map(find).transpose()?;
+    let mut idx = [0usize; 6];
+    for (k, name) in layout
+        .gyro_cols
+        .iter()
+        .chain(layout.accel_cols.iter())
+        .enumerate()
+    {
+        idx[k] = find(name)?;
+    }
+    let scales = [
+        layout.gyro_to_rad_s,
+        layout.gyro_to_rad_s,
+        layout.gyro_to_rad_s,
+        layout.accel_to_m_s2,
+        layout.accel_to_m_s2,
+        layout.accel_to_m_s2,
+    ];
+    let mut cols: [Vec<f64>; 6] = Default::default();
+    let (mut t_first, mut t_prev, mut dt_first) = (f64::NAN, f64::NAN, f64::NAN);
+    let mut rows = 0usize;
+    loop {
+        if layout.max_rows.is_some_and(|m| rows >= m) {
+            break;
+        }
+        line.clear();
+        let n = reader
+            .read_line(&mut line)
+            .map_err(|e| err(lineno + 1, format!("read failed: {e}")))?;
+        if n == 0 {
+            break;
+        }
+        lineno += 1;
+        let t = line.trim();
+        if t.is_empty() {
+            continue;
+        }
+        let fields: Vec<&str> = t.split(',').collect();
+        if fields.len() != header.len() {
+            return Err(err(
+                lineno,
+                format!("{} fields, header has {}", fields.len(), header.len()),
+            ));
+        }
+        let parse = |i: usize| -> Result<f64> {
+            let s = fields[i].trim();
+            let v: f64 = s
+                .parse()
+                .map_err(|_| err(lineno, format!("column '{}': '{s}' is not a number", header[i])))?;
+            if !v.is_finite() {
+                return Err(err(
+                    lineno,
+                    format!("column '{}': value '{s}' is not finite", header[i]),
+                ));
+            }
+            Ok(v)
+        };
+        if let Some(ti) = time_idx {
+            let tv = parse(ti)? * layout.time_to_s;
+            if rows == 0 {
+                t_first = tv;
+            } else {
+                let dt = tv - t_prev;
+                if dt <= 0.0 {
+                    return Err(err(
+                        lineno,
+                        format!("time {tv} s does not increase (previous {t_prev} s)"),
+                    ));
+                }
+                if rows == 1 {
+                    dt_first = dt;
+                } else if ((dt - dt_first) / dt_first).abs() > layout.dt_tolerance {
+                    return Err(err(
+                        lineno,
+                        format!(
+                            "irregular time step {dt} s (first step {dt_first} s, tolerance {} %)",
+                            layout.dt_tolerance * 100.0
+                        ),
+                    ));
+                }
+            }
+            t_prev = tv;
+        }
+        for k in 0..6 {
+            let v = parse(idx[k])? * scales[k];
+            cols[k].push(v);
+        }
+        rows += 1;
+    }
+    if rows == 0 {
+        return Err(err(lineno, "no data rows".into()));
+    }
+    if rows < 3 {
+        return Err(err(lineno, format!("only {rows} data rows; need at least 3")));
+    }
+    let rate_hz = match (time_idx, layout.rate_hz) {
+        (Some(_), given) => {
+            let r = (rows - 1) as f64 / (t_prev - t_first);
+            if let Some(g) = given
+                && ((r - g) / g).abs() > layout.dt_tolerance
+            {
+                return Err(err(
+                    0,
+                    format!("time stamps give {r} Hz, but rate {g} Hz was given"),
+                ));
+            }
+            r
+        }
+        (None, Some(g)) => g,
+        (None, None) => {
+            return Err(AllanError::param(
+                "rate_hz",
+                "needed when the file has no time column",
+            ));
+        }
+    };
+    let [g0, g1, g2, a0, a1, a2] = cols;
+    Ok(ImuTable {
+        rate_hz,
+        gyro: [g0, g1, g2],
+        accel: [a0, a1, a2],
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::PathBuf;
+
+    fn write(name: &str, text: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("vimu-allan-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    const HEAD: &str = "t_s,gyro_x_rad_s,gyro_y_rad_s,gyro_z_rad_s,acc_x_m_s2,acc_y_m_s2,acc_z_m_s2\n";
+
+    fn line_of(e: AllanError) -> (usize, String) {
+        match e {
+            AllanError::File { line, problem, .. } => (line, problem),
+            other => panic!("unexpected {other}"),
+        }
+    }
+
+    #[test]
+    fn reads_plain_and_gzip() {
+        let body = format!("{HEAD}0.00,1,2,3,4,5,6\n0.01,1,2,3,4,5,6\n0.02,1,2,3,4,5,7\n");
+        let p = write("ok.csv", &body);
+        let t = read_imu_csv(&p, &CsvLayout::default()).unwrap();
+        assert_eq!(t.len(), 3);
+        assert!((t.rate_hz - 100.0).abs() < 1e-9);
+        assert_eq!(t.accel[2], vec![6.0, 6.0, 7.0]);
+        let gz = p.with_extension("csv.gz");
+        let mut enc =
+            flate2::write::GzEncoder::new(std::fs::File::create(&gz).unwrap(), flate2::Compression::fast());
+        std::io::Write::write_all(&mut enc, body.as_bytes()).unwrap();
+        enc.finish().unwrap();
+        assert_eq!(read_imu_csv(&gz, &CsvLayout::default()).unwrap(), t);
+    }
+
+    #[test]
+    fn bad_files_name_the_line() {
+        let l = CsvLayout::default();
+        let (line, p) = line_of(read_imu_csv(write("e.csv", HEAD), &l).unwrap_err());
+        assert_eq!(line, 1);
+        assert!(p.contains("no data rows"));
+        let nan = format!("{HEAD}0.00,1,2,3,4,5,6\n0.01,1,NaN,3,4,5,6\n0.02,1,2,3,4,5,6\n");
+        let (line, p) = line_of(read_imu_csv(write("n.csv", &nan), &l).unwrap_err());
+        assert_eq!(line, 3);
+        assert!(p.contains("gyro_y_rad_s"), "{p}");
+        let back = format!("{HEAD}0.00,1,2,3,4,5,6\n0.01,1,2,3,4,5,6\n0.005,1,2,3,4,5,6\n");
+        let (line, p) = line_of(read_imu_csv(write("b.csv", &back), &l).unwrap_err());
+        assert_eq!((line, p.contains("does not increase")), (4, true));
+        let irr = format!("{HEAD}0.00,1,2,3,4,5,6\n0.01,1,2,3,4,5,6\n0.03,1,2,3,4,5,6\n");
+        let (line, p) = line_of(read_imu_csv(write("i.csv", &irr), &l).unwrap_err());
+        assert_eq!((line, p.contains("irregular")), (4, true));
+        let cols = "t,gx,gy,gz,ax,ay,az\n0,1,2,3,4,5,6\n";
+        let (line, p) = line_of(read_imu_csv(write("c.csv", cols), &l).unwrap_err());
+        assert_eq!((line, p.contains("'t_s' not in header")), (1, true));
+        let short = format!("{HEAD}0.00,1,2,3,4,5\n");
+        let (line, _) = line_of(read_imu_csv(write("s.csv", &short), &l).unwrap_err());
+        assert_eq!(line, 2);
+    }
+
+    #[test]
+    fn other_layout_with_units_and_no_time() {
+        let body = "# comment\ngx,gy,gz,ax,ay,az\n1,0,0,1,0,0\n2,0,0,1,0,0\n3,0,0,1,0,0\n";
+        let l = CsvLayout {
+            time_col: None,
+            gyro_cols: ["gx".into(), "gy".into(), "gz".into()],
+            accel_cols: ["ax".into(), "ay".into(), "az".into()],
+            gyro_to_rad_s: std::f64::consts::PI / 180.0,
+            accel_to_m_s2: crate::units::G0,
+            rate_hz: Some(50.0),
+            ..CsvLayout::default()
+        };
+        let t = read_imu_csv(write("o.csv", body), &l).unwrap();
+        assert_eq!(t.rate_hz, 50.0);
+        assert!((t.gyro[0][2] - 3.0 * std::f64::consts::PI / 180.0).abs() < 1e-15);
+        assert!((t.accel[0][0] - 9.80665).abs() < 1e-12);
+        let no_rate = CsvLayout { rate_hz: None, ..l };
+        assert!(read_imu_csv(write("o2.csv", body), &no_rate).is_err());
+    }
+}
