@@ -23,6 +23,16 @@ find_python() {
   return 1
 }
 
+# Figures draw their text with DejaVu Sans (vimu-report); the font comes from Debian.
+if [ ! -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ]; then
+  echo "setup: installing Debian's fonts-dejavu-core for figure text"
+  if [ "$(id -u)" = 0 ]; then
+    apt-get install -y -q fonts-dejavu-core >/dev/null || { apt-get update -q >/dev/null && apt-get install -y -q fonts-dejavu-core >/dev/null; }
+  else
+    sudo apt-get install -y -q fonts-dejavu-core >/dev/null
+  fi
+fi
+
 if [ -f "$deps/.stamp" ] && [ "$(cat "$deps/.stamp")" = "$stamp_version" ] \
    && [ -e "$deps/python3" ] && [ -f "$py_target/torch/lib/libtorch_cpu.so" ]; then
   exit 0

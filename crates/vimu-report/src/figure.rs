@@ -1,0 +1,336 @@
+//! Line figures: one or more panels in a grid, each with any number of labelled series, on
+//! linear or logarithmic axes.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error("font {path}: {msg} (install Debian's fonts-dejavu-core, or run `make setup`)")]
+    Font { path: String, msg: String },
+    #[error("figure {path}: {msg}")]
+    Draw { path: String, msg: String },
+    #[error("figure {path}: {msg}")]
+    Io { path: String, msg: String },
+}
+
+/// Where Debian's fonts-dejavu-core puts the font.
+pub const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+
+fn ensure_font() -> Result<(), ReportError> {
+    static FONT: OnceLock<Result<(), String>> = OnceLock::new();
+    FONT.get_or_init(|| {
+        let bytes = std::fs::read(FONT_PATH).map_err(|e| e.to_string())?;
+        // plotters keeps fonts for the life of the program; the leak is one font, once.
+        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+            .map_err(|_| "not a TrueType/OpenType font".to_string())
+    })
+    .clone()
+    .map_err(|msg| ReportError::Font {
+        path: FONT_PATH.into(),
+        msg,
+    })
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Series {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+    /// Draw markers at the points as well as the line.
+    pub markers: bool,
+}
+
+impl Series {
+    pub fn line(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Series {
+            label: label.into(),
+            points,
+            markers: false,
+        }
+    }
+    pub fn with_markers(mut self) -> Self {
+        self.markers = true;
+        self
+    }
+}
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Panel {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub log_x: bool,
+    pub log_y: bool,
+    pub series: Vec<Series>,
+}
+
+impl Panel {
+    pub fn new(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>) -> Self {
+        Panel {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            ..Default::default()
+        }
+    }
+    pub fn log_log(mut self) -> Self {
+        self.log_x = true;
+        self.log_y = true;
+        self
+    }
+    pub fn with(mut self, s: Series) -> Self {
+        self.series.push(s);
+        self
+    }
+
+    /// Points as drawn: log axes are drawn as log10 of the values on a linear axis, and points
+    /// that a log axis or a non-finite value cannot show are left out.
+    fn drawn(&self, s: &Series) -> Vec<(f64, f64)> {
+        let map = |v: f64, log: bool| if log { v.log10() } else { v };
+        s.points
+            .iter()
+            .filter(|(x, y)| (!self.log_x || *x > 0.0) && (!self.log_y || *y > 0.0))
+            .map(|&(x, y)| (map(x, self.log_x), map(y, self.log_y)))
+            .filter(|(x, y)| x.is_finite() && y.is_finite())
+            .collect()
+    }
+
+    fn bounds(&self) -> ((f64, f64), (f64, f64)) {
+        let mut xb = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut yb = xb;
+        for s in &self.series {
+            for (x, y) in self.drawn(s) {
+                xb = (xb.0.min(x), xb.1.max(x));
+                yb = (yb.0.min(y), yb.1.max(y));
+            }
+        }
+        let widen = |(lo, hi): (f64, f64)| {
+            if !lo.is_finite() {
+                (0.0, 1.0)
+            } else if hi - lo < 1e-12 * (1.0 + lo.abs()) {
+                (
+                    lo - 0.5 * (1.0 + lo.abs()) * 1e-3,
+                    hi + 0.5 * (1.0 + hi.abs()) * 1e-3,
+                )
+            } else {
+                let m = 0.03 * (hi - lo);
+                (lo - m, hi + m)
+            }
+        };
+        (widen(xb), widen(yb))
+    }
+}
+
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(0xd6, 0x27, 0x28), // red: raw low-cost data, by the paper's Fig. 3 convention
+    RGBColor(0x2c, 0xa0, 0x2c), // green: reference
+    RGBColor(0xe6, 0xa1, 0x00), // amber: virtual
+    RGBColor(0x1f, 0x77, 0xb4),
+    RGBColor(0x94, 0x67, 0xbd),
+    RGBColor(0x8c, 0x56, 0x4b),
+    RGBColor(0x17, 0xbe, 0xcf),
+    RGBColor(0x7f, 0x7f, 0x7f),
+];
+
+/// A grid of panels written as one PNG and one SVG.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Figure {
+    pub panels: Vec<Panel>,
+    pub cols: usize,
+    /// Size of one panel in pixels.
+    pub panel_size: (u32, u32),
+}
+
+impl Figure {
+    pub fn single(panel: Panel) -> Self {
+        Figure {
+            panels: vec![panel],
+            cols: 1,
+            panel_size: (900, 560),
+        }
+    }
+    pub fn grid(panels: Vec<Panel>, cols: usize) -> Self {
+        Figure {
+            panels,
+            cols: cols.max(1),
+            panel_size: (640, 360),
+        }
+    }
+
+    fn size(&self) -> (u32, u32) {
+        let rows = self.panels.len().div_ceil(self.cols).max(1) as u32;
+        (self.panel_size.0 * self.cols as u32, self.panel_size.1 * rows)
+    }
+
+    /// Writes `<stem>.png` and `<stem>.svg` (each through a temporary file renamed into place)
+    /// and returns both paths.
+    pub fn save(&self, stem: &Path) -> Result<(PathBuf, PathBuf), ReportError> {
+        ensure_font()?;
+        let png = stem.with_extension("png");
+        let svg = stem.with_extension("svg");
+        let tmp_png = stem.with_extension("tmp.png");
+        let tmp_svg = stem.with_extension("tmp.svg");
+        let size = self.size();
+        self.render(BitMapBackend::new(&tmp_png, size).into_drawing_area(), &png)?;
+        self.render(SVGBackend::new(&tmp_svg, size).into_drawing_area(), &svg)?;
+        for (tmp, fin) in [(&tmp_png, &png), (&tmp_svg, &svg)] {
+            std::fs::rename(tmp, fin).map_err(|e| ReportError::Io {
+                path: fin.display().to_string(),
+                msg: e.to_string(),
+            })?;
+        }
+        Ok((png, svg))
+    }
+
+    fn render<DB: DrawingBackend>(
+        &self,
+        root: DrawingArea<DB, Shift>,
+        path: &Path,
+    ) -> Result<(), ReportError> {
+        let err = |e: &dyn std::fmt::Display| ReportError::Draw {
+            path: path.display().to_string(),
+            msg: e.to_string(),
+        };
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let rows = self.panels.len().div_ceil(self.cols).max(1);
+        let areas = root.split_evenly((rows, self.cols));
+        for (panel, area) in self.panels.iter().zip(areas.iter()) {
+            draw_panel(panel, area).map_err(|e| err(&e))?;
+        }
+        root.present().map_err(|e| err(&e))?;
+        Ok(())
+    }
+}
+
+fn axis_label(v: f64, log: bool) -> String {
+    if log {
+        let p = 10f64.powf(v);
+        if (v - v.round()).abs() < 1e-9 {
+            format!("1e{}", v.round() as i64)
+        } else {
+            format!("{p:.2e}")
+        }
+    } else if v.abs() < 1e-12 {
+        // A tick at zero lands a rounding error away from it.
+        "0".into()
+    } else if v.abs() >= 1e4 || v.abs() < 1e-2 {
+        format!("{v:.1e}")
+    } else {
+        format!("{v:.3}")
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .to_string()
+    }
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    panel: &Panel,
+    area: &DrawingArea<DB, Shift>,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    let ((x0, x1), (y0, y1)) = panel.bounds();
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)?;
+    let (lx, ly) = (panel.log_x, panel.log_y);
+    chart
+        .configure_mesh()
+        .x_desc(panel.x_label.as_str())
+        .y_desc(panel.y_label.as_str())
+        .x_label_formatter(&|v| axis_label(*v, lx))
+        .y_label_formatter(&|v| axis_label(*v, ly))
+        .label_style(("sans-serif", 13))
+        .draw()?;
+    for (i, s) in panel.series.iter().enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let pts = panel.drawn(s);
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))?
+            .label(s.label.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+        if s.markers {
+            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+        }
+    }
+    if panel.series.iter().any(|s| !s.label.is_empty()) {
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 13))
+            .draw()?;
+    }
+    Ok(())
+}
+
+/// Empirical CDF of `values` as (value, fraction ≤ value) steps; non-finite values are left out.
+pub fn cdf(values: &[f64]) -> Vec<(f64, f64)> {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    let n = v.len() as f64;
+    v.iter()
+        .enumerate()
+        .map(|(i, &x)| (x, (i + 1) as f64 / n))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cdf_of_known_values() {
+        assert_eq!(
+            cdf(&[3.0, 1.0, f64::NAN, 2.0, 4.0]),
+            vec![(1.0, 0.25), (2.0, 0.5), (3.0, 0.75), (4.0, 1.0)]
+        );
+        assert!(cdf(&[]).is_empty());
+    }
+
+    #[test]
+    fn log_axes_drop_what_they_cannot_show() {
+        let p = Panel::new("t", "x", "y")
+            .log_log()
+            .with(Series::line("a", vec![(0.0, 1.0), (10.0, 100.0), (100.0, -1.0)]));
+        assert_eq!(p.drawn(&p.series[0]), vec![(1.0, 2.0)]);
+        assert_eq!(axis_label(2.0, true), "1e2");
+        assert_eq!(axis_label(0.25, false), "0.25");
+        assert_eq!(axis_label(-2.2e-16, false), "0");
+    }
+
+    #[test]
+    fn writes_png_and_svg_with_the_drawn_text() {
+        let dir = std::env::temp_dir().join(format!("vimu-report-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let sine: Vec<(f64, f64)> = (0..200)
+            .map(|k| (k as f64 * 0.05, (k as f64 * 0.05).sin()))
+            .collect();
+        let fig = Figure::grid(
+            vec![
+                Panel::new("sine", "t [s]", "y").with(Series::line("raw", sine.clone())),
+                Panel::new("allan", "tau [s]", "adev")
+                    .log_log()
+                    .with(Series::line("ref", vec![(0.01, 1e-3), (100.0, 1e-5)]).with_markers()),
+            ],
+            2,
+        );
+        let (png, svg) = fig.save(&dir.join("fig")).unwrap();
+        let bytes = std::fs::read(&png).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        let text = std::fs::read_to_string(&svg).unwrap();
+        assert!(
+            text.starts_with("<svg") && text.contains("tau [s]") && text.contains("allan"),
+            "{}",
+            &text[..200]
+        );
+        assert!(!dir.join("fig.tmp.png").exists());
+        if std::env::var_os("VIMU_KEEP_FIGURES").is_none() {
+            std::fs::remove_dir_all(&dir).unwrap();
+        }
+    }
+}
