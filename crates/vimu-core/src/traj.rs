@@ -28,6 +28,7 @@ use crate::earth::{Geodetic, earth_rate_ned, gravity_ned, radii, radii_lat_deriv
 use crate::imu::{IncrementSample, RateSample};
 use crate::mech::NavState;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum TrajectoryError {
@@ -127,7 +128,7 @@ const GL5: [(f64, f64); 5] = [
 ];
 
 /// Quadrature settings for [`ideal_increments`].
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Quadrature {
     /// Sub-steps per sampling interval, each integrated with 5-point Gauss-Legendre; where
     /// breakpoints split the interval they are shared out by length, at least one per piece.
@@ -289,11 +290,13 @@ impl Curvilinear {
 }
 
 /// A scalar function of time, `Σ c_i t^i + Σ A_j sin(ω_j t + φ_j)`, with exact derivatives.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Signal {
     /// Polynomial coefficients, constant first.
+    #[serde(default)]
     pub poly: Vec<f64>,
     /// Sinusoids as (amplitude, angular frequency rad/s, phase rad).
+    #[serde(default)]
     pub sines: Vec<(f64, f64, f64)>,
 }
 
@@ -338,7 +341,7 @@ impl Signal {
 /// Position: [`Curvilinear`] offsets `(north(t), east(t), -up(t))` from `origin`; NED velocity
 /// and acceleration follow exactly from their derivatives. Attitude: yaw along the horizontal
 /// velocity, pitch along the flight path plus `pitch_offset(t)`, roll `roll(t)`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AnalyticTrajectory {
     pub origin: Geodetic,
     pub north: Signal,
@@ -459,7 +462,7 @@ impl Trajectory for AnalyticTrajectory {
 
 /// A turntable: fixed position, fixed roll and pitch, yaw turning at a constant rate
 /// (`yaw = yaw0 + yaw_rate t`).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Turntable {
     pub pos: Geodetic,
     pub roll: f64,
@@ -509,7 +512,7 @@ impl Trajectory for Turntable {
 /// Constant NED velocity `(speed, 0, 0)` along a meridian at constant height, level, heading
 /// north. Latitude solves `∫(R_M + h) dlat = speed (t - start)` (Newton on Gauss-Legendre
 /// arc lengths), so the velocity is exactly constant in NED.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MeridianCruise {
     pub start_pos: Geodetic,
     pub speed: f64,
@@ -558,7 +561,7 @@ impl Trajectory for MeridianCruise {
 }
 
 /// One geodetic sample of a densely sampled trajectory.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PoseSample {
     pub t: f64,
     pub pos: Geodetic,
@@ -571,7 +574,7 @@ pub struct PoseSample {
 
 /// One sample of a densely sampled trajectory in [`Curvilinear`] offsets (m) from an origin,
 /// the natural form for a physics engine's local-metre output.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LocalPoseSample {
     pub t: f64,
     /// Curvilinear north, east, down offsets from the frame's origin, m.
@@ -1014,6 +1017,18 @@ mod tests {
             assert!((x.dtheta - y.dtheta).norm() < 1e-13 * y.dtheta.norm().max(1e-6));
             assert!((x.dvel - y.dvel).norm() < 1e-13 * y.dvel.norm());
         }
+    }
+
+    #[test]
+    fn analytic_trajectory_round_trips_through_toml() {
+        // Scenario files hold trajectories; what is written must read back identical.
+        let tr = AnalyticTrajectory::test_drive();
+        let text = toml::to_string(&tr).unwrap();
+        let back: AnalyticTrajectory = toml::from_str(&text).unwrap();
+        assert_eq!(back, tr);
+        // Omitted polynomial or sine lists default to empty.
+        let s: Signal = toml::from_str("sines = [[1.0, 2.0, 0.5]]").unwrap();
+        assert_eq!(s.eval(0.0).0, 0.5f64.sin());
     }
 
     #[test]
