@@ -95,7 +95,7 @@ impl ImuSeries {
         }
     }
 
-    /// Increments; the interval of sample k > 0 is t[k] - t[k-1], that of sample 0 is `dt0`.
+    /// Increments; the interval of sample `k > 0` is `t[k] - t[k-1]`, that of sample 0 is `dt0`.
     pub fn to_increments(&self, dt0: f64) -> Result<Vec<IncrementSample>, ImuError> {
         match self {
             ImuSeries::Increments(v) => Ok(v.clone()),

@@ -13,6 +13,22 @@
 //!   GNSS velocity.
 //! * [`traj`]: the [`Trajectory`] trait, analytic and spline (dense-sample) trajectories, and
 //!   exact ideal IMU increments from them.
+//!
+//! ## Measured accuracy (ideal IMU → mechanization, no aiding)
+//!
+//! From `cargo test -p vimu-core --lib -- --nocapture` (numbers printed by the tests, which
+//! assert bounds around them); also in `docs/benchmarks.md`:
+//!
+//! | case | max position | max velocity | max attitude |
+//! |---|---|---|---|
+//! | 600 s test drive (turns, ±20 m hills, roll/pitch oscillation), 200 Hz | 3.5e-6 m | 1.7e-8 m/s | 2.4e-9 deg |
+//! | same with KF-GINS's first-order velocity rotation term only | 8.3e-3 m | 3.0e-5 m/s | 6.8e-9 deg |
+//! | 60 s through a 1 kHz spline of the same drive, 200 Hz | 1.7e-6 m | 1.5e-8 m/s | 3.0e-9 deg |
+//! | 300 s meridian cruise at 30 m/s, 100 Hz | 3.4e-9 m | 5.7e-12 m/s | 1.1e-14 deg |
+//! | 1 h stationary at 30° latitude, 200 Hz (vertical channel grows rounding) | 2.1e-5 m | 3.9e-8 m/s | — |
+//!
+//! For scale: a 0.01 deg/h gyro bias tilts 4.8e-8 rad and a 25 µg accelerometer bias gives
+//! 2.5e-4 m/s²; the algorithmic errors above sit orders of magnitude below both.
 
 pub mod align;
 pub mod attitude;
