@@ -96,6 +96,18 @@ impl Euler {
     }
 }
 
+/// Converts an attitude between the two common conventions: body forward-right-down to NED
+/// (vimu) and body forward-left-up to ENU (ROS REP-103 and many GNSS/INS products). The map is
+/// its own inverse: `C_FLU^ENU = T C_FRD^NED F` with `T` swapping north/east and flipping down,
+/// `F = diag(1, -1, -1)`. In ZYX angles: ENU yaw = 90° - NED yaw, ENU pitch = -NED pitch, roll
+/// unchanged.
+pub fn frd_ned_to_flu_enu(q: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    let t = Matrix3::new(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, -1.0);
+    let f = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0));
+    let c = t * q.to_rotation_matrix().into_inner() * f;
+    UnitQuaternion::from_matrix(&c)
+}
+
 /// Cross-product (skew-symmetric) matrix: `skew(a) * b == a.cross(&b)`.
 pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
@@ -188,6 +200,20 @@ mod tests {
         // Positive roll lowers the right wing: right gets a positive down component.
         let c = Euler::from_degrees(10.0, 0.0, 0.0).to_dcm();
         assert!((c * Vector3::y()).z > 0.0);
+    }
+
+    #[test]
+    fn flu_enu_heading_is_measured_from_east_counter_clockwise() {
+        // NED yaw 30° (north toward east) is ENU yaw 60° (east toward north). Positive rotation
+        // about the left axis lowers the nose, so ENU pitch is minus NED pitch; roll keeps its
+        // sign (right wing down is left wing up).
+        let ned = Euler::from_degrees(5.0, 10.0, 30.0);
+        let enu = frd_ned_to_flu_enu(&ned.to_quat());
+        let (r, p, y) = enu.euler_angles();
+        assert!((y.to_degrees() - 60.0).abs() < 1e-12, "{}", y.to_degrees());
+        assert!((p.to_degrees() + 10.0).abs() < 1e-12 && (r.to_degrees() - 5.0).abs() < 1e-12);
+        // Its own inverse.
+        assert!(frd_ned_to_flu_enu(&enu).angle_to(&ned.to_quat()) < 1e-14);
     }
 
     #[test]
