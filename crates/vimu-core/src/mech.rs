@@ -69,6 +69,8 @@ pub enum MechError {
     BadInterval { t: f64, dt: f64 },
     #[error("increment at t = {t} s holds a value that is not finite")]
     NonFiniteIncrement { t: f64 },
+    #[error("navigation state at t = {t} s holds a value that is not finite")]
+    NonFiniteState { t: f64 },
     #[error("latitude {lat_deg} deg is within 0.01 deg of a pole, where the NED mechanization is singular")]
     NearPole { lat_deg: f64 },
 }
@@ -108,7 +110,15 @@ pub fn mechanize_step(
     if !(finite(&cur.dtheta) && finite(&cur.dvel) && finite(&prev.dtheta) && finite(&prev.dvel)) {
         return Err(MechError::NonFiniteIncrement { t: cur.t });
     }
-    if pre.pos.lat.abs() > MAX_ABS_LAT || pre.pos.lat.is_nan() {
+    let state_finite = [pre.pos.lat, pre.pos.lon, pre.pos.h]
+        .iter()
+        .all(|x| x.is_finite())
+        && finite(&pre.vel_ned)
+        && pre.att.coords.iter().all(|x| x.is_finite());
+    if !state_finite {
+        return Err(MechError::NonFiniteState { t: pre.t });
+    }
+    if pre.pos.lat.abs() > MAX_ABS_LAT {
         return Err(MechError::NearPole {
             lat_deg: pre.pos.lat.to_degrees(),
         });
@@ -280,6 +290,12 @@ mod tests {
             ..static_increment(&s0, 0.005, 0.005)
         };
         assert!(matches!(m.update(&inc), Err(MechError::BadInterval { .. })));
+        let mut bad = start(30.0);
+        bad.pos.h = f64::NAN;
+        assert_eq!(
+            Mechanizer::new(bad).update(&static_increment(&s0, 0.005, 0.005)),
+            Err(MechError::NonFiniteState { t: 0.0 })
+        );
         let mut polar = Mechanizer::new(start(89.999));
         assert!(matches!(
             polar.update(&static_increment(&s0, 0.005, 0.005)),
