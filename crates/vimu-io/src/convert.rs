@@ -146,6 +146,9 @@ pub fn write_any(path: &Path, series: &ImuSeries, format: &ImuFormat, kind: Opti
     }
 }
 
+/// The most samples [`resample`] produces.
+pub const MAX_RESAMPLED: usize = 1 << 31;
+
 /// Resamples onto a uniform grid of `hz`. Rates: linear interpolation, grid from the first
 /// stamp to the last. Increments: the cumulative angle and velocity are interpolated
 /// linearly (rate constant within each source interval) and differenced, so the total
@@ -155,6 +158,19 @@ pub fn resample(series: &ImuSeries, hz: f64) -> Result<ImuSeries> {
         return Err(Error::Options(format!("resample rate {hz} Hz is not positive")));
     }
     let step = 1.0 / hz;
+    let span = {
+        let t = series.times();
+        match (t.first(), t.last()) {
+            (Some(a), Some(b)) => b - a,
+            _ => 0.0,
+        }
+    };
+    let out_len = span * hz;
+    if out_len.is_nan() || out_len >= MAX_RESAMPLED as f64 {
+        return Err(Error::Options(format!(
+            "resampling {span} s at {hz} Hz would give {out_len:.3e} samples (limit {MAX_RESAMPLED})"
+        )));
+    }
     match series {
         ImuSeries::Rates(v) => {
             if v.len() < 2 {

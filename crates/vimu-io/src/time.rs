@@ -40,6 +40,8 @@ pub fn gps_to_unix_gpst(t: f64) -> f64 {
 
 /// Days from 1970-01-01 to the civil date (proleptic Gregorian), H. Hinnant's algorithm.
 pub fn days_from_civil(y: i64, m: u32, d: u32) -> i64 {
+    let y = y.clamp(-1_000_000_000, 1_000_000_000);
+    let (m, d) = (m.clamp(1, 12), d.min(400));
     let y = if m <= 2 { y - 1 } else { y };
     let era = if y >= 0 { y } else { y - 399 } / 400;
     let yoe = y - era * 400;
@@ -63,7 +65,7 @@ pub fn civil_from_days(z: i64) -> (i64, u32, u32) {
     (if m <= 2 { y + 1 } else { y }, m, d)
 }
 
-/// A calendar date and time of day on the GPS scale to GPS seconds.
+/// A calendar date and time of day on the GPS scale to GPS seconds (years within ±10⁹).
 pub fn gpst_calendar_to_gps(y: i64, mo: u32, d: u32, h: u32, mi: u32, s: f64) -> f64 {
     let days = days_from_civil(y, mo, d) - days_from_civil(1980, 1, 6);
     (days * 86_400 + h as i64 * 3600 + mi as i64 * 60) as f64 + s

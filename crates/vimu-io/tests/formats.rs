@@ -424,5 +424,10 @@ fn resampling_rates_and_increments() {
     let total2: Vector3<f64> = out.iter().map(|s| s.dtheta).sum();
     assert!((total - total2).norm() < 1e-15, "{}", (total - total2).norm());
     assert!((out[7].dvel - (inc[14].dvel + inc[15].dvel)).norm() < 1e-15);
-    assert!(resample(&ImuSeries::Increments(inc), -1.0).is_err());
+    assert!(resample(&ImuSeries::Increments(inc.clone()), -1.0).is_err());
+    // A rate that would need more than MAX_RESAMPLED samples is refused, not allocated.
+    let e = resample(&ImuSeries::Increments(inc), 1e15)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("would give"), "{e}");
 }

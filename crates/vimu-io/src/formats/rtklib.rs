@@ -54,7 +54,8 @@ fn calendar(date: &str, time: &str) -> Option<f64> {
         t.next()?.parse::<u32>().ok()?,
         parse_f64(t.next()?)?,
     );
-    if d.next().is_some()
+    if !(1900..=2500).contains(&y)
+        || d.next().is_some()
         || t.next().is_some()
         || !(1..=12).contains(&mo)
         || !(1..=31).contains(&da)
