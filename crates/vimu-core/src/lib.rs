@@ -41,7 +41,7 @@ pub use align::{AlignError, attitude_from_velocity, coarse_align_increments, coa
 pub use attitude::Euler;
 pub use earth::{EarthError, Geodetic};
 pub use imu::{ImuError, ImuSeries, IncrementSample, RateSample};
-pub use mech::{MechError, Mechanizer, NavState, mechanize_step};
+pub use mech::{MechConfig, MechError, Mechanizer, NavState, mechanize_step, mechanize_step_with};
 pub use traj::{
     AnalyticTrajectory, Curvilinear, LocalPoseSample, MeridianCruise, PoseSample, Quadrature, Signal,
     SplineTrajectory, Trajectory, TrajectoryError, TrajectoryPoint, Turntable, ideal_increments,

@@ -16,7 +16,8 @@
 //!    the 600 s round-trip test gave 8.3 mm and 3.0e-5 m/s of (mostly vertical) error. With it,
 //!    and with the matching navigation-frame terms `⅙ ζ × (ζ × C Δv) - (1/12) ζ × C (Δθ × Δv)`
 //!    (which make the sum cancel exactly at rest), the same test ends at 3.5 µm and 1.7e-8 m/s
-//!    and the residual falls with Δt³ instead of Δt².
+//!    and the residual falls with Δt³ instead of Δt². [`MechConfig`] switches them off to
+//!    compare with KF-GINS itself.
 //!
 //!    *Refinement 2.* KF-GINS extrapolates the horizontal mid-position with the `k-1` velocity;
 //!    here the mean velocity of the first half interval is used, one order more accurate at no
@@ -95,12 +96,38 @@ fn advance_position(pos: &Geodetic, v: &Vector3<f64>, dt: f64) -> Geodetic {
     }
 }
 
+/// Algorithm choices of the mechanization.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MechConfig {
+    /// Keep the second-order rotation terms of the velocity update (refinement 1 in the module
+    /// docs). `false` reproduces KF-GINS's first-order velocity update, for comparison with it.
+    pub second_order_velocity: bool,
+}
+
+impl Default for MechConfig {
+    fn default() -> Self {
+        Self {
+            second_order_velocity: true,
+        }
+    }
+}
+
 /// One mechanization step from `pre` with the previous increment `prev` and the current one
 /// `cur` (covering `(pre.t, cur.t]`). Pure function, for filters that manage their own state.
 pub fn mechanize_step(
     pre: &NavState,
     prev: &IncrementSample,
     cur: &IncrementSample,
+) -> Result<NavState, MechError> {
+    mechanize_step_with(pre, prev, cur, &MechConfig::default())
+}
+
+/// [`mechanize_step`] with explicit algorithm choices.
+pub fn mechanize_step_with(
+    pre: &NavState,
+    prev: &IncrementSample,
+    cur: &IncrementSample,
+    config: &MechConfig,
 ) -> Result<NavState, MechError> {
     let dt = cur.dt;
     if !(dt.is_finite() && dt > 0.0) {
@@ -126,9 +153,11 @@ pub fn mechanize_step(
 
     // --- velocity ---
     let rot = cur.dtheta.cross(&cur.dvel);
+    // Second-order terms switched as one: body and navigation-frame parts only cancel together.
+    let k2 = if config.second_order_velocity { 1.0 } else { 0.0 };
     let d_vfb = cur.dvel
         + rot * 0.5
-        + cur.dtheta.cross(&rot) / 6.0
+        + cur.dtheta.cross(&rot) * (k2 / 6.0)
         + (prev.dtheta.cross(&cur.dvel) + prev.dvel.cross(&cur.dtheta)) / 12.0;
     let cbn = pre.att.to_rotation_matrix().into_inner();
     let cbn_dvfb = cbn * d_vfb;
@@ -138,7 +167,8 @@ pub fn mechanize_step(
     // update is second-order consistent (at rest the body and navigation terms cancel exactly).
     let project = |w_in: &Vector3<f64>| {
         let z = w_in * dt;
-        cbn_dvfb - z.cross(&cbn_dvfb) * 0.5 + z.cross(&z.cross(&cbn_dv)) / 6.0 - z.cross(&cbn_rot) / 12.0
+        cbn_dvfb - z.cross(&cbn_dvfb) * 0.5
+            + (z.cross(&z.cross(&cbn_dv)) / 6.0 - z.cross(&cbn_rot) / 12.0) * k2
     };
     let wie = earth_rate_ned(pre.pos.lat);
     let wen = transport_rate_ned(&pre.pos, &pre.vel_ned);
@@ -181,12 +211,17 @@ pub fn mechanize_step(
 pub struct Mechanizer {
     state: NavState,
     prev: Option<IncrementSample>,
+    config: MechConfig,
 }
 
 impl Mechanizer {
     /// Starts at `state`; the first step has no previous increment (coning and sculling off).
     pub fn new(state: NavState) -> Self {
-        Self { state, prev: None }
+        Self {
+            state,
+            prev: None,
+            config: MechConfig::default(),
+        }
     }
 
     /// Starts at `state` with the increment that ended at `state.t`, so that the first step
@@ -195,7 +230,18 @@ impl Mechanizer {
         Self {
             state,
             prev: Some(prev),
+            config: MechConfig::default(),
         }
+    }
+
+    /// Replaces the algorithm choices (builder style).
+    pub fn with_config(mut self, config: MechConfig) -> Self {
+        self.config = config;
+        self
+    }
+
+    pub fn config(&self) -> &MechConfig {
+        &self.config
     }
 
     pub fn state(&self) -> &NavState {
@@ -214,7 +260,7 @@ impl Mechanizer {
     /// Advances by one increment; on error the state is left as it was.
     pub fn update(&mut self, cur: &IncrementSample) -> Result<&NavState, MechError> {
         let prev = self.prev.unwrap_or(*cur);
-        self.state = mechanize_step(&self.state, &prev, cur)?;
+        self.state = mechanize_step_with(&self.state, &prev, cur, &self.config)?;
         self.prev = Some(*cur);
         Ok(&self.state)
     }

@@ -853,7 +853,7 @@ impl Trajectory for SplineTrajectory {
 mod tests {
     use super::*;
     use crate::earth::{geodetic_to_ecef, normal_gravity, wgs84};
-    use crate::mech::Mechanizer;
+    use crate::mech::{MechConfig, Mechanizer};
 
     fn rel(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
         (a - b).norm() / b.norm()
@@ -1074,12 +1074,23 @@ mod tests {
     }
 
     fn round_trip<T: Trajectory>(tr: &T, t0: f64, t1: f64, rate: f64) -> (f64, f64, f64) {
+        round_trip_with(tr, t0, t1, rate, MechConfig::default())
+    }
+
+    fn round_trip_with<T: Trajectory>(
+        tr: &T,
+        t0: f64,
+        t1: f64,
+        rate: f64,
+        config: MechConfig,
+    ) -> (f64, f64, f64) {
         let dt = 1.0 / rate;
         let n = ((t1 - t0) * rate).round() as usize;
         // One extra interval before t0 primes the coning and sculling terms of the first step.
         let times = uniform_times(t0 - dt, dt, n + 1).unwrap();
         let incs = ideal_increments(tr, &times, Quadrature::default()).unwrap();
-        let mut m = Mechanizer::with_previous_increment(tr.state(t0).unwrap().nav_state(), incs[0]);
+        let mut m = Mechanizer::with_previous_increment(tr.state(t0).unwrap().nav_state(), incs[0])
+            .with_config(config);
         let (mut ep, mut ev, mut ea) = (0.0f64, 0.0f64, 0.0f64);
         for (k, inc) in incs[1..].iter().enumerate() {
             let s = *m.update(inc).unwrap();
@@ -1110,6 +1121,31 @@ mod tests {
         // The bar is 5 cm, 1 mm/s, 1e-4 deg; the bound asserted is tighter so that a
         // loss of the second-order velocity terms (8 mm, 3e-5 m/s) fails this test.
         assert!(ep < 1e-4 && ev < 1e-6 && ea < 1e-7, "{ep} m, {ev} m/s, {ea} deg");
+    }
+
+    #[test]
+    fn first_order_velocity_update_meets_the_bar_but_rectifies() {
+        // KF-GINS's first-order velocity update: inside the bar (5 cm, 1 mm/s, 1e-4 deg),
+        // but with a millimetre-class rectified error that the second-order terms remove.
+        let tr = AnalyticTrajectory {
+            start: -1.0,
+            ..AnalyticTrajectory::test_drive()
+        };
+        let (ep, ev, ea) = round_trip_with(
+            &tr,
+            0.0,
+            600.0,
+            200.0,
+            MechConfig {
+                second_order_velocity: false,
+            },
+        );
+        eprintln!("first-order round trip 600 s @200 Hz: {ep:.3e} m, {ev:.3e} m/s, {ea:.3e} deg");
+        assert!(ep < 0.05 && ev < 1e-3 && ea < 1e-4);
+        assert!(
+            ep > 1e-3 && ev > 1e-5,
+            "{ep} m, {ev} m/s: the rectification has gone?"
+        );
     }
 
     #[test]
