@@ -24,6 +24,7 @@
 //!    cost.
 //! 2. **Position.** Height, then latitude, then longitude with the mean of the old and new
 //!    velocity, the radii at the mid latitude and the mid height (trapezoidal in velocity).
+//!    KF-GINS integrates the ECEF-to-NED quaternion instead; both are second order.
 //! 3. **Attitude.** `q_bn(k) = q_nn * q_bn(k-1) * q_bb` with the body rotation vector
 //!    `Δθ_k + Δθ_{k-1} × Δθ_k / 12` (two-sample coning) and the navigation-frame rotation
 //!    `-(ω_ie + ω_en) Δt` at the mid-epoch position and velocity.
