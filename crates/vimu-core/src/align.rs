@@ -168,6 +168,7 @@ mod tests {
     use crate::traj::{
         AnalyticTrajectory, Quadrature, Trajectory, Turntable, ideal_increments, uniform_times,
     };
+    use std::f64::consts::PI;
 
     fn static_incs(lat_deg: f64, e: Euler) -> Vec<IncrementSample> {
         let tr = Turntable::stationary(Geodetic::from_degrees(lat_deg, 10.0, 40.0), e, 0.0, 60.0);
@@ -242,6 +243,22 @@ mod tests {
         }
         let e = attitude_from_velocity(&Vector3::new(0.0, -10.0, -10.0), 1.0).unwrap();
         assert!((e.yaw.to_degrees() + 90.0).abs() < 1e-12 && (e.pitch.to_degrees() - 45.0).abs() < 1e-12);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn static_alignment_recovers_any_attitude(
+            roll in -PI..PI, pitch in -1.4..1.4f64, yaw in -PI..PI, lat in -1.3..1.3f64
+        ) {
+            // |pitch| < 80°: at ±90° roll and yaw are not separable (the DCM still is).
+            let truth = Euler::new(roll, pitch, yaw);
+            let tr = Turntable::stationary(Geodetic::new(lat, 0.0, 0.0), truth, 0.0, 1.0);
+            let (w, f) = tr.state(0.5).unwrap().ideal_rates();
+            let e = coarse_align_static(&w, &f, lat, 0.0).unwrap();
+            proptest::prop_assert!((e.to_dcm() - truth.to_dcm()).norm() < 1e-9);
+            let c = triad_align(&w, &f, lat, 0.0).unwrap();
+            proptest::prop_assert!((c - truth.to_dcm()).norm() < 1e-9);
+        }
     }
 
     #[test]
