@@ -25,6 +25,14 @@ fn bench(c: &mut Criterion) {
             assert_eq!(s.len(), 720_000);
         })
     });
+    g.bench_function("generic_text_720k_rows", |b| {
+        let spec = vimu_io::formats::TextImuSpec::adis_csv();
+        let cfg = vimu_io::ValidationConfig::strict();
+        b.iter(|| {
+            let (s, _) = vimu_io::formats::read_text_imu(&path, &spec, &cfg).unwrap();
+            assert_eq!(s.len(), 720_000);
+        })
+    });
     g.bench_function("write_sequence_csv_720k_rows", |b| {
         b.iter(|| vimu_io::write_imu(dir.join("w.csv"), &series).unwrap())
     });

@@ -94,6 +94,11 @@ pub(crate) fn data_lines<'a>(
     })
 }
 
+/// Number of lines (for sizing buffers).
+pub(crate) fn count_lines(text: &str) -> usize {
+    text.as_bytes().iter().filter(|&&b| b == b'\n').count() + 1
+}
+
 /// Parses a field as f64 (accepts what Rust's parser accepts, including `NaN` and `inf`,
 /// which validation then reports).
 #[inline]
@@ -216,7 +221,15 @@ pub(crate) fn numeric_row<'a>(
     out: &mut [f64],
 ) -> Result<bool> {
     use crate::validate::{FindingKind, bad_row};
-    delim.split(line, fields);
+    // Split without trimming (the common case parses directly; a field with spaces is
+    // trimmed only when it fails to parse).
+    fields.clear();
+    match delim {
+        Delimiter::Whitespace | Delimiter::Auto => fields.extend(line.split_ascii_whitespace()),
+        Delimiter::Comma => fields.extend(line.split(',')),
+        Delimiter::Semicolon => fields.extend(line.split(';')),
+        Delimiter::Tab => fields.extend(line.split('\t')),
+    }
     let need = idx.iter().max().map_or(0, |m| m + 1).max(n_fields.unwrap_or(0));
     if fields.len() < need {
         let n = fields.len();
@@ -235,10 +248,10 @@ pub(crate) fn numeric_row<'a>(
         return Ok(false);
     }
     for (o, &i) in out.iter_mut().zip(idx) {
-        match parse_f64(fields[i]) {
+        match parse_f64(fields[i]).or_else(|| parse_f64(fields[i].trim())) {
             Some(v) => *o = v,
             None => {
-                let f = fields[i];
+                let f = fields[i].trim();
                 bad_row(ck, FindingKind::NonNumeric, line_no, || {
                     format!("field {} {:?} is not a number", i + 1, truncate(f))
                 })?;

@@ -141,6 +141,11 @@ impl ValidationReport {
     pub fn is_clean(&self) -> bool {
         self.counts.is_empty()
     }
+
+    /// The report as TOML, for run manifests.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# report not serializable: {e}\n"))
+    }
 }
 
 /// Thresholds of the validation pass; the defaults suit vehicle and handheld IMUs.
@@ -153,7 +158,8 @@ pub struct ValidationConfig {
     /// Robust spread (1.4826 MAD) of the intervals, relative to the nominal one, above which
     /// rate jitter is noted.
     pub jitter_tolerance: f64,
-    /// Run length of one value at a channel's extreme that counts as saturation; 0 disables.
+    /// Run length of one value at a channel's extreme (and at least half its largest
+    /// magnitude) that counts as saturation; 0 disables.
     pub saturation_run: usize,
     /// A median accelerometer magnitude in this band (in the file's declared unit, m/s²)
     /// means the data are in g.
@@ -175,7 +181,7 @@ impl Default for ValidationConfig {
             jitter_tolerance: 0.05,
             saturation_run: 100,
             accel_g_band: (0.5, 1.6),
-            gyro_deg_p95_rad_s: 5.0,
+            gyro_deg_p95_rad_s: 10.0,
             gyro_deg_max_rad_s: 40.0,
             max_findings_per_kind: 20,
         }
@@ -270,19 +276,22 @@ impl<'a> Checker<'a> {
 
 /// Drops samples whose stamp does not increase (backwards: `TimeBackwards`, equal:
 /// `DuplicateStamp`), keeping the first of each; `t` and `line` read a row.
-pub(crate) fn time_order<T>(
-    rows: Vec<T>,
+pub(crate) fn time_order<T: Copy>(
+    mut rows: Vec<T>,
     t: impl Fn(&T) -> f64,
     line: impl Fn(&T) -> usize,
     ck: &mut Checker,
 ) -> Result<Vec<T>> {
-    let mut out: Vec<T> = Vec::with_capacity(rows.len());
+    // Compacts in place: no second buffer for hours of samples.
+    let mut w = 0;
     let mut last = f64::NEG_INFINITY;
-    for r in rows {
+    for i in 0..rows.len() {
+        let r = rows[i];
         let tr = t(&r);
         if tr > last {
             last = tr;
-            out.push(r);
+            rows[w] = r;
+            w += 1;
         } else if tr == last {
             ck.defect(
                 FindingKind::DuplicateStamp,
@@ -299,12 +308,13 @@ pub(crate) fn time_order<T>(
             )?;
         }
     }
-    Ok(out)
+    rows.truncate(w);
+    Ok(rows)
 }
 
 /// Time order, emptiness and rate notes of a non-IMU stream (GNSS, truth), rows tagged with
 /// their line; `what` names the records in the error.
-pub(crate) fn order_and_rate<T>(
+pub(crate) fn order_and_rate<T: Copy>(
     rows: Vec<(usize, T)>,
     t: impl Fn(&T) -> f64,
     what: &str,
@@ -439,9 +449,11 @@ pub(crate) fn check_imu_rows(
     dt_from_stamps: bool,
     ck: &mut Checker,
 ) -> Result<Vec<ImuRow>> {
-    // Non-finite values and bad intervals.
-    let mut clean = Vec::with_capacity(rows.len());
-    for r in rows {
+    // Non-finite values and bad intervals (compacting in place).
+    let mut rows = rows;
+    let mut w = 0;
+    for i in 0..rows.len() {
+        let r = rows[i];
         let vals = [r.t, r.g[0], r.g[1], r.g[2], r.a[0], r.a[1], r.a[2]];
         if let Some(k) = vals.iter().position(|v| !v.is_finite()) {
             const NAMES: [&str; 7] = ["time", "gyro x", "gyro y", "gyro z", "acc x", "acc y", "acc z"];
@@ -462,9 +474,11 @@ pub(crate) fn check_imu_rows(
             )?;
             continue;
         }
-        clean.push(r);
+        rows[w] = r;
+        w += 1;
     }
-    let mut rows = time_order(clean, |r| r.t, |r| r.line, ck)?;
+    rows.truncate(w);
+    let mut rows = time_order(rows, |r| r.t, |r| r.line, ck)?;
     if rows.is_empty() {
         return Err(ck.fatal(FindingKind::EmptyFile, None, "no valid IMU samples".to_string()));
     }
@@ -532,38 +546,52 @@ pub(crate) fn check_imu_rows(
     // Saturation: a long run of one value that is the channel's extreme.
     if ck.cfg.saturation_run > 0 && rows.len() >= ck.cfg.saturation_run {
         const NAMES: [&str; 6] = ["gyro x", "gyro y", "gyro z", "acc x", "acc y", "acc z"];
-        for (ch, name) in NAMES.iter().enumerate() {
-            let val = |r: &ImuRow| if ch < 3 { r.g[ch] } else { r.a[ch - 3] };
-            let (mut mn, mut mx) = (f64::INFINITY, f64::NEG_INFINITY);
-            for r in &rows {
-                mn = mn.min(val(r));
-                mx = mx.max(val(r));
+        let ch = |r: &ImuRow| [r.g[0], r.g[1], r.g[2], r.a[0], r.a[1], r.a[2]];
+        let (mut mn, mut mx) = ([f64::INFINITY; 6], [f64::NEG_INFINITY; 6]);
+        for r in &rows {
+            for (c, v) in ch(r).into_iter().enumerate() {
+                mn[c] = mn[c].min(v);
+                mx[c] = mx[c].max(v);
             }
-            if mn == mx {
+        }
+        for c in 0..6 {
+            if mn[c] == mx[c] {
                 ck.note(
                     FindingKind::ConstantChannel,
                     None,
-                    format!("{name} is {mn} in every sample"),
+                    format!("{} is {} in every sample", NAMES[c], mn[c]),
                 );
-                continue;
             }
-            let mut start = 0;
-            while start < rows.len() {
-                let v = val(&rows[start]);
-                let mut end = start + 1;
-                while end < rows.len() && val(&rows[end]) == v {
-                    end += 1;
+        }
+        // A run of one value at the channel's extreme, and among its largest magnitudes (a
+        // static stretch of exact simulated data sits at an extreme only by accident and is
+        // usually small next to the motion).
+        let mut start = [0usize; 6];
+        let n = rows.len();
+        for i in 1..=n {
+            let cur = if i < n { ch(&rows[i]) } else { [f64::NAN; 6] };
+            for c in 0..6 {
+                let v = ch(&rows[start[c]])[c];
+                if cur[c] == v {
+                    continue;
                 }
-                if end - start >= ck.cfg.saturation_run && (v == mn || v == mx) {
-                    let (line, n) = (rows[start].line, end - start);
+                let len = i - start[c];
+                let big = v.abs() >= 0.5 * mn[c].abs().max(mx[c].abs());
+                if len >= ck.cfg.saturation_run && mn[c] != mx[c] && (v == mn[c] || v == mx[c]) && big {
+                    let line = rows[start[c]].line;
                     ck.defect(
                         FindingKind::Saturation,
                         Some(line),
-                        || format!("{name} stays at its extreme {v} for {n} samples (clipped?)"),
+                        || {
+                            format!(
+                                "{} stays at its extreme {v} for {len} samples (clipped?)",
+                                NAMES[c]
+                            )
+                        },
                         Action::Kept,
                     )?;
                 }
-                start = end;
+                start[c] = i;
             }
         }
     }
@@ -589,6 +617,26 @@ mod tests {
         assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
         assert_eq!(quantile(&mut [5.0, 1.0, 4.0, 2.0, 3.0], 1.0), 5.0);
         assert_eq!(quantile(&mut [5.0, 1.0, 4.0, 2.0, 3.0], 0.0), 1.0);
+    }
+
+    #[test]
+    fn report_serializes_to_toml_and_back() {
+        let cfg = ValidationConfig::repair();
+        let mut ck = Checker::new(Path::new("x.csv"), &cfg);
+        ck.defect(
+            FindingKind::ShortRow,
+            Some(3),
+            || "2 fields".into(),
+            Action::Dropped,
+        )
+        .unwrap();
+        ck.note(FindingKind::Gap, None, "gap".into());
+        ck.report.rate_hz = 100.0;
+        let r = ck.finish(7);
+        let text = r.to_toml();
+        assert!(text.contains("short_row = 1"), "{text}");
+        let back: ValidationReport = toml::from_str(&text).unwrap();
+        assert_eq!(back, r);
     }
 
     #[test]

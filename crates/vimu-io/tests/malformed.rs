@@ -206,6 +206,7 @@ cases! {
     m44_imr_zero_rate: "a.imr", Reader::Imr, vimu_io::formats::ImrHeader::new("x", 0.0, true, 1e-8, 1e-8).to_bytes().to_vec() => Want::Format("data rate"), Want::Format("data rate");
     m45_imr_cut_record: "a.imr", Reader::Imr, { let h = vimu_io::formats::ImrHeader::new("x", 100.0, false, 1e-6, 1e-6); let mut b = h.to_bytes().to_vec(); for k in 0..3i32 { b.extend_from_slice(&(k as f64 * 0.01).to_le_bytes()); for c in [k, 2, 3, 4, 5, -9_806_650] { b.extend_from_slice(&c.to_le_bytes()); } } b.truncate(b.len() - 10); b } => Want::Invalid(ShortRow, Some(3)), Want::Ok(&[(ShortRow, 1)], 2);
     m46_increments_need_two_stamps: "a.txt", Reader::Text(TextImuSpec::kf_gins()), b"0.01 0 0 0 0 0 -0.098\n".to_vec() => Want::Invalid(EmptyFile, None), Want::Invalid(EmptyFile, None);
+    m47_static_start_is_not_saturation: "a.csv", Reader::Imu, imu_with(|r| for k in 0..r.len() { let w = if k < 150 { 7.29e-5 } else { 0.2 + 0.1 * (k as f64 * 0.1).sin() }; map_row(r, k, |i, v| if i == 3 { format!("{w}") } else { v.into() }) }) => Want::Ok(&[], N), Want::Ok(&[], N);
 }
 
 const _: () = assert!(NAMES.len() >= 30);

@@ -342,7 +342,7 @@ pub fn read_text_imu(
     idx.extend(dt_col);
     let (gf, af, tu) = (spec.gyro_factor(), spec.accel_factor(), spec.time_unit_s);
     let mut v = vec![0.0; idx.len()];
-    let mut rows = Vec::new();
+    let mut rows = Vec::with_capacity(crate::text::count_lines(&text));
     for (ln, line) in lines {
         ck.report.rows_read += 1;
         if !numeric_row(&mut ck, ln, line, delim, &idx, None, &mut fields, &mut v)? {
@@ -461,5 +461,39 @@ pub(crate) fn write_maybe_gz(path: &Path, bytes: &[u8]) -> Result<()> {
         crate::text::write_atomic(path, &gz)
     } else {
         crate::text::write_atomic(path, bytes)
+    }
+}
+
+macro_rules! from_str_names {
+    ($t:ty, $what:literal, $($($name:literal)|+ => $v:expr),+ $(,)?) => {
+        impl std::str::FromStr for $t {
+            type Err = String;
+            fn from_str(s: &str) -> std::result::Result<Self, String> {
+                match s.to_ascii_lowercase().as_str() {
+                    $($($name)|+ => Ok($v),)+
+                    _ => Err(format!(concat!("unknown ", $what, " {:?}; one of: {}"), s, [$($($name),+),+].join(", "))),
+                }
+            }
+        }
+    };
+}
+
+from_str_names!(AngleUnit, "gyro unit", "rad" | "rad/s" => AngleUnit::Rad, "deg" | "deg/s" => AngleUnit::Deg);
+from_str_names!(AccelUnit, "accelerometer unit", "m/s2" | "mps2" | "m/s^2" => AccelUnit::MS2, "g" => AccelUnit::G);
+from_str_names!(TimeInput, "time scale", "seconds" | "s" => TimeInput::Seconds, "week-sow" => TimeInput::WeekSow, "unix-gpst" => TimeInput::UnixGpst);
+from_str_names!(HeaderMode, "header mode", "auto" => HeaderMode::Auto, "present" | "yes" => HeaderMode::Present, "absent" | "no" => HeaderMode::Absent);
+from_str_names!(Delimiter, "delimiter", "comma" | "," => Delimiter::Comma, "whitespace" | "space" => Delimiter::Whitespace, "semicolon" | ";" => Delimiter::Semicolon, "tab" => Delimiter::Tab, "auto" => Delimiter::Auto);
+from_str_names!(ImuKind, "IMU kind", "rates" => ImuKind::Rates, "increments" => ImuKind::Increments);
+
+impl TextImuSpec {
+    /// The default output map for a kind: `t,gyro_*,acc_*` or `t,dt,dtheta_*,dvel_*`.
+    pub fn si(kind: ImuKind) -> Self {
+        let map = match kind {
+            ImuKind::Rates => "t,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z",
+            ImuKind::Increments => "t,dt,dtheta_x,dtheta_y,dtheta_z,dvel_x,dvel_y,dvel_z",
+        };
+        let mut s = Self::new(ColumnMap::parse(map).expect("valid map"));
+        s.delimiter = Delimiter::Comma;
+        s
     }
 }
