@@ -14,6 +14,26 @@
 //! * [`traj`]: the [`Trajectory`] trait, analytic and spline (dense-sample) trajectories, and
 //!   exact ideal IMU increments from them.
 //!
+//! ## Typical use: truth trajectory → ideal IMU → mechanization
+//!
+//! ```
+//! use vimu_core::{AnalyticTrajectory, Mechanizer, Quadrature, Trajectory, ideal_increments, uniform_times};
+//! use vimu_core::earth::geodetic_to_ecef;
+//!
+//! let truth = AnalyticTrajectory { start: -1.0, ..AnalyticTrajectory::test_drive() };
+//! let dt = 0.005; // 200 Hz
+//! // One interval before t = 0 primes the coning/sculling memory of the first step.
+//! let times = uniform_times(-dt, dt, 2001).unwrap();
+//! let incs = ideal_increments(&truth, &times, Quadrature::default()).unwrap();
+//! let mut ins = Mechanizer::with_previous_increment(truth.state(0.0).unwrap().nav_state(), incs[0]);
+//! for inc in &incs[1..] {
+//!     ins.update(inc).unwrap();
+//! }
+//! let end = truth.state(10.0).unwrap();
+//! let err = (geodetic_to_ecef(&ins.state().pos) - geodetic_to_ecef(&end.pos)).norm();
+//! assert!(err < 1e-6, "{err} m after 10 s");
+//! ```
+//!
 //! ## Measured accuracy (ideal IMU → mechanization, no aiding)
 //!
 //! From `cargo test -p vimu-core --lib -- --nocapture` (numbers printed by the tests, which
