@@ -18,6 +18,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Allan deviation, noise-term fit and sensor-profile export for a static recording.
+    Allan(cmd::allan::Args),
     /// Smoke pipeline that touches every native piece: MuJoCo, libtorch, GTSAM.
     Demo(cmd::demo::Args),
 }
@@ -25,6 +27,7 @@ enum Command {
 fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
+        Command::Allan(a) => cmd::allan::run(a),
         Command::Demo(a) => cmd::demo::run(a),
     }
 }

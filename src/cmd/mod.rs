@@ -1,1 +1,2 @@
+pub mod allan;
 pub mod demo;

@@ -26,8 +26,8 @@ pub enum AllanError {
         problem: String,
     },
     /// An I/O failure on a file.
-    #[error("{}: {source}", file.display())]
-    Io { file: PathBuf, source: std::io::Error },
+    #[error("{}: {error}", file.display())]
+    Io { file: PathBuf, error: std::io::Error },
     /// A profile file that does not parse or does not make sense.
     #[error("{}: {problem}", file.display())]
     Profile { file: PathBuf, problem: String },
@@ -49,7 +49,7 @@ impl AllanError {
     pub(crate) fn io(file: impl Into<PathBuf>, source: std::io::Error) -> Self {
         AllanError::Io {
             file: file.into(),
-            source,
+            error: source,
         }
     }
 }

@@ -305,7 +305,7 @@ impl SensorProfile {
     /// TOML text of this profile.
     pub fn to_toml_string(&self) -> String {
         // Serializing these plain structs cannot fail.
-        toml::to_string_pretty(self).unwrap_or_default()
+        toml::to_string(self).unwrap_or_default()
     }
 
     /// Check every number is usable.
