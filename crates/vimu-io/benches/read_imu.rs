@@ -11,6 +11,13 @@ fn hour_of_200hz() -> ImuSeries {
     ImuSeries::Rates(common::rates(720_000))
 }
 
+/// CPU time of this thread, ns (Linux `/proc/thread-self/schedstat`, first field): the
+/// benchmark VM's two cores are shared, so wall time also counts other processes' work.
+fn thread_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
 fn bench(c: &mut Criterion) {
     let dir = std::env::temp_dir().join(format!("vimu-io-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -25,6 +32,17 @@ fn bench(c: &mut Criterion) {
             assert_eq!(s.len(), 720_000);
         })
     });
+    if thread_cpu_ns().is_some() {
+        g.bench_function("sequence_csv_720k_rows_thread_cpu_time", |b| {
+            b.iter_custom(|iters| {
+                let start = thread_cpu_ns().unwrap_or(0);
+                for _ in 0..iters {
+                    assert_eq!(vimu_io::read_imu(&path).unwrap().len(), 720_000);
+                }
+                std::time::Duration::from_nanos(thread_cpu_ns().unwrap_or(0).saturating_sub(start))
+            })
+        });
+    }
     g.bench_function("generic_text_720k_rows", |b| {
         let spec = vimu_io::formats::TextImuSpec::adis_csv();
         let cfg = vimu_io::ValidationConfig::strict();

@@ -94,9 +94,19 @@ pub(crate) fn data_lines<'a>(
     })
 }
 
-/// Number of lines (for sizing buffers).
-pub(crate) fn count_lines(text: &str) -> usize {
-    text.as_bytes().iter().filter(|&&b| b == b'\n').count() + 1
+/// Splits at an ASCII separator by a plain byte scan (fields are short: a call to memchr per
+/// field costs more than it saves).
+fn split_byte<'a>(line: &'a str, sep: u8, out: &mut Vec<&'a str>) {
+    let b = line.as_bytes();
+    let mut start = 0;
+    for (i, &c) in b.iter().enumerate() {
+        if c == sep {
+            // `sep` is ASCII, so both cuts are on character boundaries.
+            out.push(&line[start..i]);
+            start = i + 1;
+        }
+    }
+    out.push(&line[start..]);
 }
 
 /// Parses a field as f64 (accepts what Rust's parser accepts, including `NaN` and `inf`,
@@ -226,9 +236,9 @@ pub(crate) fn numeric_row<'a>(
     fields.clear();
     match delim {
         Delimiter::Whitespace | Delimiter::Auto => fields.extend(line.split_ascii_whitespace()),
-        Delimiter::Comma => fields.extend(line.split(',')),
-        Delimiter::Semicolon => fields.extend(line.split(';')),
-        Delimiter::Tab => fields.extend(line.split('\t')),
+        Delimiter::Comma => split_byte(line, b',', fields),
+        Delimiter::Semicolon => split_byte(line, b';', fields),
+        Delimiter::Tab => split_byte(line, b'\t', fields),
     }
     let need = idx.iter().max().map_or(0, |m| m + 1).max(n_fields.unwrap_or(0));
     if fields.len() < need {

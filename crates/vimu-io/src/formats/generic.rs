@@ -342,7 +342,7 @@ pub fn read_text_imu(
     idx.extend(dt_col);
     let (gf, af, tu) = (spec.gyro_factor(), spec.accel_factor(), spec.time_unit_s);
     let mut v = vec![0.0; idx.len()];
-    let mut rows = Vec::with_capacity(crate::text::count_lines(&text));
+    let mut rows = Vec::with_capacity(text.len() / 64);
     for (ln, line) in lines {
         ck.report.rows_read += 1;
         if !numeric_row(&mut ck, ln, line, delim, &idx, None, &mut fields, &mut v)? {

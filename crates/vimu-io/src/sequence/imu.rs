@@ -83,7 +83,7 @@ pub fn read_imu_with(
     };
     let n = if kind == ImuKind::Rates { 7 } else { 8 };
     let idx: Vec<usize> = (0..n).collect();
-    let mut rows = Vec::with_capacity(crate::text::count_lines(&text));
+    let mut rows = Vec::with_capacity(text.len() / 64);
     let mut fields = Vec::with_capacity(n + 1);
     let mut v = [0.0; 8];
     for (ln, line) in lines {
