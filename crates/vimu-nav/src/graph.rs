@@ -115,6 +115,16 @@ pub enum GraphError {
 
 pub trait FactorGraphBackend {
     fn solve(&self, problem: &GraphProblem, mode: SolveMode) -> Result<GraphSolution, GraphError>;
+
+    /// Like [`FactorGraphBackend::solve`], starting the optimizer from `guess` (one state per
+    /// epoch) instead of states dead-reckoned from the prior: a long low-cost IMU run
+    /// dead-reckoned for minutes is too far from the solution for Levenberg-Marquardt.
+    fn solve_from(
+        &self,
+        problem: &GraphProblem,
+        mode: SolveMode,
+        guess: &[GraphState],
+    ) -> Result<GraphSolution, GraphError>;
 }
 
 /// The real GTSAM 4.3 through its Python bindings, in an embedded interpreter.
@@ -146,8 +156,7 @@ fn check(problem: &GraphProblem) -> Result<(), GraphError> {
             return Err(bad("no IMU samples since the previous epoch"));
         }
         for m in &e.imu {
-            if !(m.dt > 0.0 && m.dt.is_finite())
-                || !m.accel.iter().chain(m.gyro.iter()).all(|v| v.is_finite())
+            if !(m.dt > 0.0 && m.dt.is_finite() && m.accel.iter().chain(m.gyro.iter()).all(|v| v.is_finite()))
             {
                 return Err(bad(
                     "IMU sample with a non-positive interval or a non-finite value",
@@ -163,9 +172,44 @@ fn check(problem: &GraphProblem) -> Result<(), GraphError> {
     Ok(())
 }
 
+fn flat_state(s: &GraphState) -> Vec<f64> {
+    let q = s.att.quaternion();
+    let mut v: Vec<f64> = s.pos.iter().chain(s.vel.iter()).copied().collect();
+    v.extend([q.w, q.i, q.j, q.k]);
+    v.extend(s.gyro_bias.iter().chain(s.accel_bias.iter()));
+    v
+}
+
 impl FactorGraphBackend for PyGtsam {
     fn solve(&self, p: &GraphProblem, mode: SolveMode) -> Result<GraphSolution, GraphError> {
+        self.run(p, mode, None)
+    }
+
+    fn solve_from(
+        &self,
+        p: &GraphProblem,
+        mode: SolveMode,
+        guess: &[GraphState],
+    ) -> Result<GraphSolution, GraphError> {
+        if guess.len() != p.epochs.len() {
+            return Err(GraphError::BadEpoch {
+                index: guess.len().min(p.epochs.len()),
+                what: format!("{} initial guesses for {} epochs", guess.len(), p.epochs.len()),
+            });
+        }
+        self.run(p, mode, Some(guess))
+    }
+}
+
+impl PyGtsam {
+    fn run(
+        &self,
+        p: &GraphProblem,
+        mode: SolveMode,
+        guess: Option<&[GraphState]>,
+    ) -> Result<GraphSolution, GraphError> {
         check(p)?;
+        let guess: Option<Vec<f64>> = guess.map(|g| g.iter().flat_map(flat_state).collect());
         let mut imu = Vec::new();
         let mut imu_start = vec![0usize];
         let mut gnss = Vec::with_capacity(7 * p.epochs.len());
@@ -183,11 +227,7 @@ impl FactorGraphBackend for PyGtsam {
                 None => gnss.extend([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0]),
             }
         }
-        let s = &p.initial;
-        let q = s.att.quaternion();
-        let mut init: Vec<f64> = s.pos.iter().chain(s.vel.iter()).copied().collect();
-        init.extend([q.w, q.i, q.j, q.k]);
-        init.extend(s.gyro_bias.iter().chain(s.accel_bias.iter()));
+        let init = flat_state(&p.initial);
         let pr = &p.prior;
         let init_sigma = vec![pr.pos, pr.vel, pr.att, pr.gyro_bias, pr.accel_bias];
         let n = &p.noise;
@@ -226,6 +266,7 @@ impl FactorGraphBackend for PyGtsam {
                     imu_start,
                     imu,
                     gnss,
+                    guess,
                 ))?
                 .extract()
         })

@@ -19,11 +19,13 @@ def _params(gravity, coriolis, noise):
     return p
 
 
-def solve(mode, gravity, coriolis, noise, lever_arm, init, init_sigma, epoch_t, imu_start, imu, gnss):
+def solve(mode, gravity, coriolis, noise, lever_arm, init, init_sigma, epoch_t, imu_start, imu, gnss, guess=None):
     """init: [px,py,pz, vx,vy,vz, qw,qx,qy,qz, bgx,bgy,bgz, bax,bay,baz];
     init_sigma: [pos, vel, att, gyro bias, accel bias] (one sigma each, SI);
     imu: flat [dt, ax, ay, az, gx, gy, gz] * N; imu_start[k]: first IMU row between epoch
     k-1 and k (len = epochs + 1); gnss: flat [valid, px, py, pz, sx, sy, sz] per epoch.
+    guess: optional flat initial values in the layout of init, one per epoch (otherwise the
+    states are dead-reckoned from the prior, which diverges for long low-cost runs).
     Returns flat [px,py,pz, vx,vy,vz, qw,qx,qy,qz, bg(3), ba(3)] per epoch and the final error."""
     params = _params(gravity, coriolis, noise)
     imu = np.asarray(imu, dtype=float).reshape(-1, 7)
@@ -39,11 +41,14 @@ def solve(mode, gravity, coriolis, noise, lever_arm, init, init_sigma, epoch_t, 
         graph.add(f)
         every.add(f)
 
-    q = init[6:10]
-    rot = gtsam.Rot3.Quaternion(q[0], q[1], q[2], q[3])
-    pose = gtsam.Pose3(rot, np.array(init[0:3]))
-    vel = np.array(init[3:6])
-    bias = gtsam.imuBias.ConstantBias(np.array(init[13:16]), np.array(init[10:13]))
+    def unpack(x):
+        q = x[6:10]
+        rot = gtsam.Rot3.Quaternion(q[0], q[1], q[2], q[3])
+        return (gtsam.Pose3(rot, np.array(x[0:3])), np.array(x[3:6]),
+                gtsam.imuBias.ConstantBias(np.array(x[13:16]), np.array(x[10:13])))
+
+    pose, vel, bias = unpack(init)
+    guess = None if guess is None else np.asarray(guess, dtype=float).reshape(-1, 16)
     sp, sv, sa, sbg, sba = init_sigma
     add(gtsam.PriorFactorPose3(X(0), pose, gtsam.noiseModel.Diagonal.Sigmas(np.array([sa] * 3 + [sp] * 3))))
     add(gtsam.PriorFactorVector(V(0), vel, gtsam.noiseModel.Isotropic.Sigma(3, sv)))
@@ -70,9 +75,15 @@ def solve(mode, gravity, coriolis, noise, lever_arm, init, init_sigma, epoch_t, 
             else:
                 add(gtsam.GPSFactor(X(k), g[1:4], model))
         target = new_values if isam is not None else values
-        target.insert(X(k), state.pose())
-        target.insert(V(k), state.velocity())
-        target.insert(B(k), bias)
+        if guess is not None:
+            gp, gv, gb = unpack(guess[k])
+            target.insert(X(k), gp)
+            target.insert(V(k), gv)
+            target.insert(B(k), gb)
+        else:
+            target.insert(X(k), state.pose())
+            target.insert(V(k), state.velocity())
+            target.insert(B(k), bias)
         if isam is not None:
             isam.update(graph, new_values)
             graph.resize(0)

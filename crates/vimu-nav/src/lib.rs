@@ -1,7 +1,60 @@
-//! Navigation evaluation: the GNSS/INS filters and smoothers that the virtual IMU feeds.
+//! Navigation evaluation: the GNSS/INS filters and smoothers that the virtual IMU feeds, and
+//! the paper's metrics.
+//!
+//! * [`input`]: time offset and mounting, input checks and reported repairs, outage windows,
+//!   moving-start alignment from GNSS velocity.
+//! * [`stochastic`]: the filter's IMU error model from a vimu-allan sensor profile.
+//! * [`ekf`]: the 21-state loosely coupled error-state EKF (KF-GINS class) with optional RTS
+//!   smoothing, and the pure INS.
+//! * [`smoother`]: the factor-graph smoother on the real GTSAM 4.3 through [`graph`].
+//! * [`metrics`]: E/N/U and yaw/pitch/roll errors against truth, RMS / MAX / CEP95, the
+//!   improvement on the norm of three per-axis values (Table IV), CDFs, outage errors.
+//! * [`plot`]: small self-written SVG line charts.
+//! * [`solution`]: the solution at the IMU rate and its `solution.csv`.
+//! * [`sim`]: simulated sequences from vimu-core's analytic trajectories, exact ideal
+//!   increments and vimu-allan error synthesis, for tests and benchmarks.
 
+pub mod ekf;
 pub mod graph;
+pub mod input;
+pub mod metrics;
+pub mod pipeline;
+pub mod plot;
+pub mod sim;
+pub mod smoother;
+pub mod solution;
+pub mod stochastic;
 
+pub use ekf::{EkfConfig, EkfOutput, ImuErrors, run_ekf, run_ins};
 pub use graph::{
     FactorGraphBackend, GraphEpoch, GraphError, GraphProblem, GraphSolution, ImuNoise, PyGtsam, SolveMode,
 };
+pub use input::{InitialState, InputConfig, Prepared, align_moving, outage_windows, prepare};
+pub use metrics::{ErrorSeries, Stats, Table, compare, improvement};
+pub use smoother::{EarthHandling, SmootherConfig, SmootherOutput, run_smoother};
+pub use solution::{NavSample, SampleStd, read_solution, write_solution};
+pub use stochastic::ImuStochastic;
+
+use std::path::PathBuf;
+
+/// Errors of the navigation crate.
+#[derive(Debug, thiserror::Error)]
+pub enum NavError {
+    /// Input data that cannot be used as they are.
+    #[error("navigation input: {0}")]
+    Input(String),
+    #[error("mechanization: {0}")]
+    Mechanization(String),
+    #[error("numerical failure: {0}")]
+    Numerical(String),
+    #[error(transparent)]
+    Graph(#[from] GraphError),
+    #[error("{}: {what}", path.display())]
+    Io { path: PathBuf, what: String },
+    #[error("{}:{line}: {what}", path.display())]
+    Parse {
+        path: PathBuf,
+        line: usize,
+        what: String,
+    },
+}

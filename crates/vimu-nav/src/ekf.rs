@@ -1,0 +1,518 @@
+//! Loosely coupled GNSS/INS error-state EKF of the KF-GINS class, with an optional
+//! Rauch-Tung-Striebel (forward-backward) smoother.
+//!
+//! **State** (21): `δr` position error (NED, m), `δv` velocity error (NED, m/s), `φ` attitude
+//! error (rad, navigation frame), gyro bias, accelerometer bias, gyro scale factor,
+//! accelerometer scale factor. Conventions as KF-GINS: `δr = r̂ - r`, `δv = v̂ - v`,
+//! `C_b^n = exp(φ×) Ĉ_b^n`; bias and scale states are the errors of the running estimates
+//! (`b = b̂ + δb`). Biases and scale factors are first-order Gauss-Markov processes whose
+//! parameters come from the sensor profile ([`crate::ImuStochastic`]).
+//!
+//! **Propagation.** Each IMU increment is corrected with the current bias and scale estimates
+//! (`Δθ = (Δθ̃ - b_g Δt) / (1 + s_g)`, likewise `Δv`) and mechanized with vimu-core's
+//! two-sample [`vimu_core::mechanize_step`]. The covariance follows KF-GINS: `Φ = I + F Δt`
+//! with `F` at the previous state (its psi-angle error model with Earth and transport rate
+//! terms and the `2g/R` height instability), `Q_d = ½(Φ G Q_c Gᵀ Φᵀ + G Q_c Gᵀ) Δt`.
+//!
+//! **Updates.** A GNSS fix inside an IMU interval is used at the interval's end with the IMU
+//! position moved back by `v (t_imu - t_fix)` (at most one IMU interval: 5 mm at 200 Hz and
+//! 1 m/s... times the speed's change, far below RTK noise). Measurement: antenna position
+//! `r̂ + Ĉ_b^n l` minus the fix, in NED metres, `H = [I, 0, (Ĉ l)×, 0...]`, `R = diag(σ²)`
+//! with each fix's reported deviations. Optionally the GNSS velocity with
+//! `v̂ + Ĉ (ω × l)`. Joseph-form covariance update, then closed-loop feedback and reset.
+//!
+//! **Smoother.** With [`EkfConfig::smooth`], the filter stores checkpoints (at every GNSS
+//! epoch, used or withheld, and at least every [`EkfConfig::checkpoint_interval_s`]) with
+//! `P⁻`, `P⁺`, the transition `Φ` since the previous checkpoint and the applied correction.
+//! The backward RTS pass in error-state form (the filtered error is zero after each reset,
+//! so `s_k = A_k (dx_{k+1} + s_{k+1})`, `A_k = P⁺_k Φᵀ (P⁻_{k+1})⁻¹`) gives the smoothed error
+//! at each checkpoint; between checkpoints the error is interpolated linearly in time and
+//! applied to the forward trajectory.
+
+use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
+use vimu_core::attitude::{quat_from_rotvec, skew};
+use vimu_core::earth::{earth_rate_ned, normal_gravity, radii, transport_rate_ned};
+use vimu_core::{Euler, Geodetic, IncrementSample, NavState, mechanize_step};
+use vimu_io::GnssFix;
+
+use crate::input::{InitialState, in_outage};
+use crate::solution::{NavSample, SampleStd};
+use crate::{ImuStochastic, NavError};
+
+pub type Mat21 = SMatrix<f64, 21, 21>;
+pub type Vec21 = SVector<f64, 21>;
+/// Position, velocity, attitude block of the covariance.
+pub type Mat9 = SMatrix<f64, 9, 9>;
+
+const P: usize = 0;
+const V: usize = 3;
+const A: usize = 6;
+const BG: usize = 9;
+const BA: usize = 12;
+const SG: usize = 15;
+const SA: usize = 18;
+
+/// Current IMU error estimates, SI.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ImuErrors {
+    pub gyro_bias: Vector3<f64>,
+    pub accel_bias: Vector3<f64>,
+    pub gyro_scale: Vector3<f64>,
+    pub accel_scale: Vector3<f64>,
+}
+
+impl ImuErrors {
+    /// The increment with these errors removed.
+    pub fn compensate(&self, s: &IncrementSample) -> IncrementSample {
+        IncrementSample {
+            t: s.t,
+            dt: s.dt,
+            dtheta: (s.dtheta - self.gyro_bias * s.dt).component_div(&self.gyro_scale.add_scalar(1.0)),
+            dvel: (s.dvel - self.accel_bias * s.dt).component_div(&self.accel_scale.add_scalar(1.0)),
+        }
+    }
+
+    fn correct(&mut self, dx: &Vec21) {
+        self.gyro_bias += dx.fixed_rows::<3>(BG);
+        self.accel_bias += dx.fixed_rows::<3>(BA);
+        self.gyro_scale += dx.fixed_rows::<3>(SG);
+        self.accel_scale += dx.fixed_rows::<3>(SA);
+    }
+}
+
+/// Filter settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EkfConfig {
+    pub model: ImuStochastic,
+    /// GNSS antenna relative to the IMU, body frame, m.
+    pub lever_arm: Vector3<f64>,
+    /// Also use the fixes' velocities (where they have them).
+    pub use_gnss_velocity: bool,
+    /// Windows `[start, end)` in which fixes are withheld.
+    pub outages: Vec<(f64, f64)>,
+    /// Run the backward (RTS) pass.
+    pub smooth: bool,
+    /// Longest time between smoother checkpoints, s.
+    pub checkpoint_interval_s: f64,
+    /// Record the position-velocity-attitude covariance at least this often (s), for
+    /// consistency checks; `None`: not recorded.
+    pub record_cov_every_s: Option<f64>,
+}
+
+impl EkfConfig {
+    pub fn new(model: ImuStochastic, lever_arm: Vector3<f64>) -> Self {
+        EkfConfig {
+            model,
+            lever_arm,
+            use_gnss_velocity: false,
+            outages: Vec::new(),
+            smooth: false,
+            checkpoint_interval_s: 1.0,
+            record_cov_every_s: None,
+        }
+    }
+}
+
+/// What the filter (and smoother) produced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EkfOutput {
+    /// One sample per IMU increment from the initial time on (the initial state first).
+    pub samples: Vec<NavSample>,
+    /// Position and velocity updates used.
+    pub updates: usize,
+    /// Fixes withheld by the outage windows.
+    pub withheld: usize,
+    /// IMU error estimates at the end (forward filter).
+    pub imu_errors: ImuErrors,
+    /// Recorded `(t, covariance of δr, δv, φ)` of the forward filter after updates.
+    pub covariances: Vec<(f64, Mat9)>,
+    /// Normalized innovation squared of each position update (3 degrees of freedom each).
+    pub nis: Vec<f64>,
+}
+
+struct Checkpoint {
+    idx: usize,
+    p_minus: Mat21,
+    p_plus: Mat21,
+    phi: Mat21,
+    dx: Vec21,
+}
+
+fn dr_matrix(pos: &Geodetic) -> Vector3<f64> {
+    let r = radii(pos.lat);
+    Vector3::new(
+        r.meridian + pos.h,
+        (r.prime_vertical + pos.h) * pos.lat.cos(),
+        -1.0,
+    )
+}
+
+/// Applies a correction to the navigation state (`r = r̂ - δr` etc.).
+fn correct_state(s: &mut NavState, dx: &Vec21) {
+    let d = dr_matrix(&s.pos);
+    s.pos.lat -= dx[P] / d.x;
+    s.pos.lon -= dx[P + 1] / d.y;
+    s.pos.h -= dx[P + 2] / d.z;
+    s.vel_ned -= dx.fixed_rows::<3>(V);
+    let phi: Vector3<f64> = dx.fixed_rows::<3>(A).into();
+    s.att = UnitQuaternion::new_normalize((quat_from_rotvec(&phi) * s.att).into_inner());
+}
+
+/// The KF-GINS continuous-time error dynamics at `s` with compensated rates `w`, `f` (body).
+fn system_matrix(s: &NavState, w: &Vector3<f64>, f: &Vector3<f64>, m: &ImuStochastic) -> Mat21 {
+    let mut fm = Mat21::zeros();
+    let r = radii(s.pos.lat);
+    let (rmh, rnh) = (r.meridian + s.pos.h, r.prime_vertical + s.pos.h);
+    let (lat, v) = (s.pos.lat, s.vel_ned);
+    let (sl, cl) = lat.sin_cos();
+    let tl = sl / cl;
+    let we = vimu_core::earth::wgs84::OMEGA_IE;
+    let g = normal_gravity(lat, s.pos.h);
+    let cbn = s.att.to_rotation_matrix().into_inner();
+    let wie = earth_rate_ned(lat);
+    let wen = transport_rate_ned(&s.pos, &v);
+
+    let mut t = Matrix3::zeros();
+    t[(0, 0)] = -v.z / rmh;
+    t[(0, 2)] = v.x / rmh;
+    t[(1, 0)] = v.y * tl / rnh;
+    t[(1, 1)] = -(v.z + v.x * tl) / rnh;
+    t[(1, 2)] = v.y / rnh;
+    fm.fixed_view_mut::<3, 3>(P, P).copy_from(&t);
+    fm.fixed_view_mut::<3, 3>(P, V).copy_from(&Matrix3::identity());
+
+    let mut t = Matrix3::zeros();
+    t[(0, 0)] = -2.0 * v.y * we * cl / rmh - v.y * v.y / (rmh * rnh * cl * cl);
+    t[(0, 2)] = v.x * v.z / (rmh * rmh) - v.y * v.y * tl / (rnh * rnh);
+    t[(1, 0)] = 2.0 * we * (v.x * cl - v.z * sl) / rmh + v.x * v.y / (rmh * rnh * cl * cl);
+    t[(1, 2)] = (v.y * v.z + v.x * v.y * tl) / (rnh * rnh);
+    t[(2, 0)] = 2.0 * we * v.y * sl / rmh;
+    t[(2, 2)] = -v.y * v.y / (rnh * rnh) - v.x * v.x / (rmh * rmh) + 2.0 * g / ((rmh * rnh).sqrt() + s.pos.h);
+    fm.fixed_view_mut::<3, 3>(V, P).copy_from(&t);
+    let mut t = Matrix3::zeros();
+    t[(0, 0)] = v.z / rmh;
+    t[(0, 1)] = -2.0 * (we * sl + v.y * tl / rnh);
+    t[(0, 2)] = v.x / rmh;
+    t[(1, 0)] = 2.0 * we * sl + v.y * tl / rnh;
+    t[(1, 1)] = (v.z + v.x * tl) / rnh;
+    t[(1, 2)] = 2.0 * we * cl + v.y / rnh;
+    t[(2, 0)] = -2.0 * v.x / rmh;
+    t[(2, 1)] = -2.0 * (we * cl + v.y / rnh);
+    fm.fixed_view_mut::<3, 3>(V, V).copy_from(&t);
+    fm.fixed_view_mut::<3, 3>(V, A).copy_from(&skew(&(cbn * f)));
+    fm.fixed_view_mut::<3, 3>(V, BA).copy_from(&cbn);
+    fm.fixed_view_mut::<3, 3>(V, SA)
+        .copy_from(&(cbn * Matrix3::from_diagonal(f)));
+
+    let mut t = Matrix3::zeros();
+    t[(0, 0)] = -we * sl / rmh;
+    t[(0, 2)] = v.y / (rnh * rnh);
+    t[(1, 2)] = -v.x / (rmh * rmh);
+    t[(2, 0)] = -we * cl / rmh - v.y / (rmh * rnh * cl * cl);
+    t[(2, 2)] = -v.y * tl / (rnh * rnh);
+    fm.fixed_view_mut::<3, 3>(A, P).copy_from(&t);
+    let mut t = Matrix3::zeros();
+    t[(0, 1)] = 1.0 / rnh;
+    t[(1, 0)] = -1.0 / rmh;
+    t[(2, 1)] = -tl / rnh;
+    fm.fixed_view_mut::<3, 3>(A, V).copy_from(&t);
+    fm.fixed_view_mut::<3, 3>(A, A).copy_from(&(-skew(&(wie + wen))));
+    fm.fixed_view_mut::<3, 3>(A, BG).copy_from(&(-cbn));
+    fm.fixed_view_mut::<3, 3>(A, SG)
+        .copy_from(&(-cbn * Matrix3::from_diagonal(w)));
+
+    for i in 0..3 {
+        fm[(BG + i, BG + i)] = -1.0 / m.gyro.bias_tau[i];
+        fm[(BA + i, BA + i)] = -1.0 / m.accel.bias_tau[i];
+        fm[(SG + i, SG + i)] = -1.0 / m.gyro.scale_tau;
+        fm[(SA + i, SA + i)] = -1.0 / m.accel.scale_tau;
+    }
+    fm
+}
+
+/// `G Q_c Gᵀ` of the KF-GINS noise model.
+fn process_noise(s: &NavState, m: &ImuStochastic) -> Mat21 {
+    let cbn = s.att.to_rotation_matrix().into_inner();
+    let mut q = Mat21::zeros();
+    let vrw = Matrix3::from_diagonal(&m.accel.white.component_mul(&m.accel.white));
+    let arw = Matrix3::from_diagonal(&m.gyro.white.component_mul(&m.gyro.white));
+    q.fixed_view_mut::<3, 3>(V, V)
+        .copy_from(&(cbn * vrw * cbn.transpose()));
+    q.fixed_view_mut::<3, 3>(A, A)
+        .copy_from(&(cbn * arw * cbn.transpose()));
+    let (sg, sa) = (m.gyro.scale_q(), m.accel.scale_q());
+    for i in 0..3 {
+        q[(BG + i, BG + i)] = m.gyro.bias_q[i];
+        q[(BA + i, BA + i)] = m.accel.bias_q[i];
+        q[(SG + i, SG + i)] = sg[i];
+        q[(SA + i, SA + i)] = sa[i];
+    }
+    q
+}
+
+fn initial_covariance(init: &InitialState, m: &ImuStochastic) -> Mat21 {
+    let mut p = Mat21::zeros();
+    for i in 0..3 {
+        p[(P + i, P + i)] = init.std_pos[i].powi(2);
+        p[(V + i, V + i)] = init.std_vel[i].powi(2);
+        p[(A + i, A + i)] = init.std_att[i].powi(2);
+        p[(BG + i, BG + i)] = m.gyro.bias_init_std[i].powi(2).max(1e-30);
+        p[(BA + i, BA + i)] = m.accel.bias_init_std[i].powi(2).max(1e-30);
+        p[(SG + i, SG + i)] = m.gyro.scale_std[i].powi(2).max(1e-30);
+        p[(SA + i, SA + i)] = m.accel.scale_std[i].powi(2).max(1e-30);
+    }
+    p
+}
+
+/// Roll, pitch, yaw standard deviations from the covariance of `φ` (NED): the horizontal
+/// part is turned into the heading frame, where its components are roll and pitch errors.
+fn attitude_std(p_att: &Matrix3<f64>, att: &UnitQuaternion<f64>) -> Vector3<f64> {
+    let yaw = Euler::from_quat(att).yaw;
+    let (s, c) = yaw.sin_cos();
+    let r = Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0);
+    let q = r * p_att * r.transpose();
+    Vector3::new(q[(0, 0)], q[(1, 1)], q[(2, 2)]).map(|x| x.max(0.0).sqrt())
+}
+
+fn sample_std(p: &Mat21, att: &UnitQuaternion<f64>) -> SampleStd {
+    let d =
+        |i: usize| Vector3::new(p[(i, i)], p[(i + 1, i + 1)], p[(i + 2, i + 2)]).map(|x| x.max(0.0).sqrt());
+    SampleStd {
+        pos_ned: d(P),
+        vel_ned: d(V),
+        rpy: attitude_std(&p.fixed_view::<3, 3>(A, A).into_owned(), att),
+    }
+}
+
+/// One Kalman update of dimension 3 in Joseph form; returns the state correction and the NIS.
+fn update3(
+    p: &mut Mat21,
+    h: &SMatrix<f64, 3, 21>,
+    z: &Vector3<f64>,
+    r: &Matrix3<f64>,
+) -> Result<(Vec21, f64), NavError> {
+    let s = h * *p * h.transpose() + r;
+    let s_inv = s
+        .try_inverse()
+        .ok_or_else(|| NavError::Numerical("innovation covariance is singular".into()))?;
+    let k = *p * h.transpose() * s_inv;
+    let ikh = Mat21::identity() - k * h;
+    *p = ikh * *p * ikh.transpose() + k * r * k.transpose();
+    *p = (*p + p.transpose()) * 0.5;
+    Ok((k * z, (z.transpose() * s_inv * z)[0]))
+}
+
+/// Runs the filter from `init` over the IMU increments after `init.state.t` (vehicle body
+/// frame, sequence time scale) with the given fixes (antenna positions), then the RTS pass
+/// when configured.
+pub fn run_ekf(
+    imu: &[IncrementSample],
+    gnss: &[GnssFix],
+    init: &InitialState,
+    cfg: &EkfConfig,
+) -> Result<EkfOutput, NavError> {
+    let start = imu.partition_point(|s| s.t <= init.state.t);
+    if start >= imu.len() {
+        return Err(NavError::Input(format!(
+            "no IMU samples after the initial time {} s",
+            init.state.t
+        )));
+    }
+    let m = &cfg.model;
+    let mut state = init.state;
+    let mut errs = ImuErrors::default();
+    let mut p = initial_covariance(init, m);
+    let mut prev = if start > 0 {
+        errs.compensate(&imu[start - 1])
+    } else {
+        errs.compensate(&imu[start])
+    };
+    let mut samples = Vec::with_capacity(imu.len() - start + 1);
+    samples.push(NavSample::from_state(&state, Some(sample_std(&p, &state.att))));
+    let mut gi = gnss.partition_point(|f| f.t <= init.state.t);
+    let mut cps: Vec<Checkpoint> = Vec::new();
+    if cfg.smooth {
+        cps.push(Checkpoint {
+            idx: 0,
+            p_minus: p,
+            p_plus: p,
+            phi: Mat21::identity(),
+            dx: Vec21::zeros(),
+        });
+    }
+    let mut phi_acc = Mat21::identity();
+    let mut last_cp_t = state.t;
+    let mut out = EkfOutput {
+        samples: Vec::new(),
+        updates: 0,
+        withheld: 0,
+        imu_errors: errs,
+        covariances: Vec::new(),
+        nis: Vec::new(),
+    };
+    let mut last_cov_t = f64::NEG_INFINITY;
+    let lever = cfg.lever_arm;
+
+    for raw in &imu[start..] {
+        let cur = errs.compensate(raw);
+        let dt = cur.dt;
+        let (w, f) = (cur.dtheta / dt, cur.dvel / dt);
+        let fm = system_matrix(&state, &w, &f, m);
+        let phi = Mat21::identity() + fm * dt;
+        let qc = process_noise(&state, m) * dt;
+        let qd = (phi * qc * phi.transpose() + qc) * 0.5;
+        p = phi * p * phi.transpose() + qd;
+        if cfg.smooth {
+            phi_acc = phi * phi_acc;
+        }
+        state = mechanize_step(&state, &prev, &cur).map_err(|e| NavError::Mechanization(e.to_string()))?;
+        prev = cur;
+
+        let p_minus = p;
+        let mut dx_total = Vec21::zeros();
+        let mut epoch = false;
+        while gi < gnss.len() && gnss[gi].t <= state.t {
+            let fix = &gnss[gi];
+            gi += 1;
+            epoch = true;
+            if in_outage(fix.t, &cfg.outages) {
+                out.withheld += 1;
+                continue;
+            }
+            let cbn = state.att.to_rotation_matrix().into_inner();
+            let cl = cbn * lever;
+            let lag = state.t - fix.t;
+            let d = dr_matrix(&state.pos);
+            let dpos = Vector3::new(
+                (state.pos.lat - fix.lat) * d.x,
+                (state.pos.lon - fix.lon) * d.y,
+                (state.pos.h - fix.h) * d.z,
+            );
+            let z = dpos + cl - state.vel_ned * lag;
+            let mut h = SMatrix::<f64, 3, 21>::zeros();
+            h.fixed_view_mut::<3, 3>(0, P).copy_from(&Matrix3::identity());
+            h.fixed_view_mut::<3, 3>(0, A).copy_from(&skew(&cl));
+            let r = Matrix3::from_diagonal(&fix.std_ned.component_mul(&fix.std_ned));
+            let (dx, nis) = update3(&mut p, &h, &z, &r)?;
+            out.nis.push(nis);
+            correct_state(&mut state, &dx);
+            errs.correct(&dx);
+            dx_total += dx;
+            out.updates += 1;
+            if cfg.use_gnss_velocity
+                && let (Some(vg), Some(sv)) = (fix.vel_ned, fix.std_vel)
+            {
+                let cbn = state.att.to_rotation_matrix().into_inner();
+                let vl = cbn * w.cross(&lever);
+                let z = state.vel_ned + vl - vg;
+                let mut h = SMatrix::<f64, 3, 21>::zeros();
+                h.fixed_view_mut::<3, 3>(0, V).copy_from(&Matrix3::identity());
+                h.fixed_view_mut::<3, 3>(0, A).copy_from(&skew(&vl));
+                let r = Matrix3::from_diagonal(&sv.component_mul(&sv));
+                let (dx, _) = update3(&mut p, &h, &z, &r)?;
+                correct_state(&mut state, &dx);
+                errs.correct(&dx);
+                dx_total += dx;
+                out.updates += 1;
+            }
+        }
+        samples.push(NavSample::from_state(&state, Some(sample_std(&p, &state.att))));
+        if let Some(every) = cfg.record_cov_every_s
+            && (epoch || state.t - last_cov_t >= every - 1e-9)
+        {
+            out.covariances
+                .push((state.t, p.fixed_view::<9, 9>(0, 0).into_owned()));
+            last_cov_t = state.t;
+        }
+        if cfg.smooth && (epoch || state.t - last_cp_t >= cfg.checkpoint_interval_s - 1e-9) {
+            cps.push(Checkpoint {
+                idx: samples.len() - 1,
+                p_minus,
+                p_plus: p,
+                phi: phi_acc,
+                dx: dx_total,
+            });
+            phi_acc = Mat21::identity();
+            last_cp_t = state.t;
+        }
+    }
+    if cfg.smooth {
+        let last = samples.len() - 1;
+        if cps.last().is_some_and(|c| c.idx != last) {
+            cps.push(Checkpoint {
+                idx: last,
+                p_minus: p,
+                p_plus: p,
+                phi: phi_acc,
+                dx: Vec21::zeros(),
+            });
+        }
+        rts(&mut samples, &cps)?;
+    }
+    out.samples = samples;
+    out.imu_errors = errs;
+    Ok(out)
+}
+
+/// The backward pass over the checkpoints; corrects `samples` in place.
+fn rts(samples: &mut [NavSample], cps: &[Checkpoint]) -> Result<(), NavError> {
+    let n = cps.len();
+    let mut s = vec![Vec21::zeros(); n];
+    let mut ps = vec![Mat21::zeros(); n];
+    ps[n - 1] = cps[n - 1].p_plus;
+    for c in (0..n - 1).rev() {
+        let nx = &cps[c + 1];
+        // Aᵀ = (P⁻)⁻¹ Φ P⁺, P⁻ symmetric positive definite.
+        let rhs = nx.phi * cps[c].p_plus;
+        let at =
+            match nx.p_minus.cholesky() {
+                Some(ch) => ch.solve(&rhs),
+                None => nx.p_minus.lu().solve(&rhs).ok_or_else(|| {
+                    NavError::Numerical("smoother: predicted covariance is singular".into())
+                })?,
+            };
+        let a = at.transpose();
+        s[c] = a * (nx.dx + s[c + 1]);
+        let pc = cps[c].p_plus + a * (ps[c + 1] - nx.p_minus) * at;
+        ps[c] = (pc + pc.transpose()) * 0.5;
+    }
+    for c in 0..n {
+        let mut st = samples[cps[c].idx].state();
+        correct_state(&mut st, &s[c]);
+        samples[cps[c].idx] = NavSample::from_state(&st, Some(sample_std(&ps[c], &st.att)));
+        if c + 1 == n {
+            break;
+        }
+        // Between checkpoints: the error relative to the forward trajectory goes from s_c
+        // (after the reset at c) to dx_{c+1} + s_{c+1} (before the update at c+1).
+        let (i0, i1) = (cps[c].idx, cps[c + 1].idx);
+        let (t0, t1) = (samples[i0].t, samples[i1].t);
+        let end = cps[c + 1].dx + s[c + 1];
+        for sample in samples.iter_mut().take(i1).skip(i0 + 1) {
+            let a = (sample.t - t0) / (t1 - t0);
+            let e = s[c] * (1.0 - a) + end * a;
+            let pc = ps[c] * (1.0 - a) + ps[c + 1] * a;
+            let mut st = sample.state();
+            correct_state(&mut st, &e);
+            *sample = NavSample::from_state(&st, Some(sample_std(&pc, &st.att)));
+        }
+    }
+    Ok(())
+}
+
+/// Pure strapdown INS from `init` (no aiding): the drift baseline.
+pub fn run_ins(imu: &[IncrementSample], init: &InitialState) -> Result<Vec<NavSample>, NavError> {
+    let start = imu.partition_point(|s| s.t <= init.state.t);
+    let mut mech = match start {
+        0 => vimu_core::Mechanizer::new(init.state),
+        k => vimu_core::Mechanizer::with_previous_increment(init.state, imu[k - 1]),
+    };
+    let mut out = vec![NavSample::from_state(&init.state, None)];
+    for s in &imu[start..] {
+        let st = mech
+            .update(s)
+            .map_err(|e| NavError::Mechanization(e.to_string()))?;
+        out.push(NavSample::from_state(st, None));
+    }
+    Ok(out)
+}

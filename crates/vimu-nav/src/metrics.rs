@@ -1,0 +1,383 @@
+//! Errors against truth and the statistics of the paper's Table IV.
+//!
+//! Position error: the solution minus the truth in the truth's local East-North-Up frame, m.
+//! Attitude error: yaw, pitch and roll differences wrapped to (-180°, 180°], deg. Per axis:
+//! RMS, MAX (of the absolute error) and CEP95 (the 95th percentile of the absolute error, as
+//! the paper uses the term). Improvement of a solution over a baseline on one statistic:
+//! `1 - |(x_e, x_n, x_u)| / |(b_e, b_n, b_u)|` on the norm of the three per-axis values (the
+//! paper: 1 - |(0.412, 0.443, 0.761)| / |(0.791, 1.072, 2.162)| = 61.7 %), likewise attitude.
+
+use nalgebra::Vector3;
+use serde::Serialize;
+use vimu_core::attitude::angle_diff;
+use vimu_core::earth::{enu_offset, from_ned_offset};
+use vimu_core::{Euler, Geodetic};
+use vimu_io::TruthSample;
+
+use crate::NavError;
+use crate::solution::NavSample;
+
+/// Axis names in the order of every 6-array here.
+pub const AXES: [&str; 6] = ["e", "n", "u", "yaw", "pitch", "roll"];
+
+/// Errors of a solution at the truth's times: E, N, U (m) and yaw, pitch, roll (deg).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ErrorSeries {
+    pub t: Vec<f64>,
+    pub err: Vec<[f64; 6]>,
+}
+
+/// The solution moved from its point to another point `lever` (body frame) away.
+pub fn shift_point(samples: &[NavSample], lever: &Vector3<f64>) -> Vec<NavSample> {
+    if lever.norm() == 0.0 {
+        return samples.to_vec();
+    }
+    samples
+        .iter()
+        .map(|s| {
+            let mut o = *s;
+            o.pos = from_ned_offset(&s.pos, &(s.att * lever)).unwrap_or(s.pos);
+            o
+        })
+        .collect()
+}
+
+/// Linear interpolation of the solution at `t` (slerp for attitude); `None` outside its span.
+pub fn interpolate(samples: &[NavSample], t: f64) -> Option<NavSample> {
+    let k = samples.partition_point(|s| s.t < t);
+    if k == samples.len() || (k == 0 && samples[0].t > t) {
+        return None;
+    }
+    if samples[k].t == t || k == 0 {
+        return Some(samples[k]);
+    }
+    let (a, b) = (&samples[k - 1], &samples[k]);
+    let w = (t - a.t) / (b.t - a.t);
+    let mut o = *a;
+    o.t = t;
+    o.pos = Geodetic::new(
+        a.pos.lat + w * (b.pos.lat - a.pos.lat),
+        a.pos.lon + w * angle_diff(b.pos.lon, a.pos.lon),
+        a.pos.h + w * (b.pos.h - a.pos.h),
+    );
+    o.vel_ned = a.vel_ned * (1.0 - w) + b.vel_ned * w;
+    o.att = a.att.slerp(&b.att, w);
+    Some(o)
+}
+
+/// A solution read as truth (for comparing solutions with each other).
+pub fn as_truth(samples: &[NavSample]) -> Vec<TruthSample> {
+    samples
+        .iter()
+        .map(|s| {
+            let e = Euler::from_quat(&s.att);
+            TruthSample {
+                t: s.t,
+                lat: s.pos.lat,
+                lon: s.pos.lon,
+                h: s.pos.h,
+                vel_ned: s.vel_ned,
+                roll: e.roll,
+                pitch: e.pitch,
+                yaw: e.yaw,
+            }
+        })
+        .collect()
+}
+
+impl ErrorSeries {
+    /// Errors at every truth time inside the solution's span and at or after `from_t`.
+    pub fn compute(solution: &[NavSample], truth: &[TruthSample], from_t: f64) -> Result<Self, NavError> {
+        let mut out = ErrorSeries::default();
+        for tr in truth.iter().filter(|s| s.t >= from_t) {
+            let Some(s) = interpolate(solution, tr.t) else {
+                continue;
+            };
+            let d = enu_offset(&Geodetic::new(tr.lat, tr.lon, tr.h), &s.pos);
+            let e = Euler::from_quat(&s.att);
+            out.t.push(tr.t);
+            out.err.push([
+                d.x,
+                d.y,
+                d.z,
+                angle_diff(e.yaw, tr.yaw).to_degrees(),
+                angle_diff(e.pitch, tr.pitch).to_degrees(),
+                angle_diff(e.roll, tr.roll).to_degrees(),
+            ]);
+        }
+        if out.t.is_empty() {
+            return Err(NavError::Input(
+                "solution and truth do not overlap in time: no error can be computed".into(),
+            ));
+        }
+        Ok(out)
+    }
+
+    /// Sorted absolute values of one axis (for CDFs and percentiles).
+    pub fn sorted_abs(&self, axis: usize) -> Vec<f64> {
+        let mut v: Vec<f64> = self.err.iter().map(|e| e[axis].abs()).collect();
+        v.sort_by(f64::total_cmp);
+        v
+    }
+
+    /// Sorted horizontal (E, N) error norms.
+    pub fn sorted_horizontal(&self) -> Vec<f64> {
+        let mut v: Vec<f64> = self.err.iter().map(|e| e[0].hypot(e[1])).collect();
+        v.sort_by(f64::total_cmp);
+        v
+    }
+
+    pub fn stats(&self) -> Stats {
+        let n = self.err.len() as f64;
+        let mut s = Stats::default();
+        for a in 0..6 {
+            s.rms[a] = (self.err.iter().map(|e| e[a] * e[a]).sum::<f64>() / n).sqrt();
+            let sorted = self.sorted_abs(a);
+            s.max[a] = *sorted.last().unwrap_or(&0.0);
+            s.cep95[a] = percentile(&sorted, 0.95);
+        }
+        s
+    }
+}
+
+/// The `q` quantile of sorted values, linear between order statistics.
+pub fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let x = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
+    let (i, f) = (x.floor() as usize, x - x.floor());
+    if i + 1 < sorted.len() {
+        sorted[i] * (1.0 - f) + sorted[i + 1] * f
+    } else {
+        sorted[i]
+    }
+}
+
+/// RMS, MAX and CEP95 per axis (E, N, U in m; yaw, pitch, roll in deg).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stats {
+    pub rms: [f64; 6],
+    pub max: [f64; 6],
+    pub cep95: [f64; 6],
+}
+
+fn axes_json(v: &[f64; 6]) -> serde_json::Value {
+    let mut m = serde_json::Map::new();
+    for (k, x) in AXES.iter().zip(v) {
+        m.insert((*k).to_string(), serde_json::json!(x));
+    }
+    serde_json::Value::Object(m)
+}
+
+impl Stats {
+    /// `{"rms": {"e":..,"n":..,"u":..,"yaw":..,"pitch":..,"roll":..}, "max": {..}, "cep95": {..}}`.
+    pub fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "rms": axes_json(&self.rms),
+            "max": axes_json(&self.max),
+            "cep95": axes_json(&self.cep95),
+        })
+    }
+
+    pub fn rows(&self) -> [(&'static str, [f64; 6]); 3] {
+        [("RMS", self.rms), ("MAX", self.max), ("CEP95", self.cep95)]
+    }
+}
+
+/// `1 - |new| / |base|` on three per-axis values (a fraction; 0.617 is 61.7 %).
+pub fn improvement(base: &[f64], new: &[f64]) -> f64 {
+    let n = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    1.0 - n(new) / n(base)
+}
+
+/// Several solutions' statistics, the first the baseline.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Table {
+    pub names: Vec<String>,
+    #[serde(skip)]
+    pub stats: Vec<Stats>,
+}
+
+/// Statistics of each solution against one truth.
+pub fn compare(
+    solutions: &[(String, Vec<NavSample>)],
+    truth: &[TruthSample],
+    from_t: f64,
+) -> Result<(Table, Vec<ErrorSeries>), NavError> {
+    let mut table = Table::default();
+    let mut series = Vec::new();
+    for (name, sol) in solutions {
+        let e = ErrorSeries::compute(sol, truth, from_t)?;
+        table.names.push(name.clone());
+        table.stats.push(e.stats());
+        series.push(e);
+    }
+    Ok((table, series))
+}
+
+impl Table {
+    /// The layout of the paper's Table IV: per statistic one row per solution, E N U,
+    /// position improvement, yaw pitch roll, attitude improvement (each solution after the
+    /// first against the first).
+    pub fn markdown(&self) -> String {
+        let mut s = String::from(
+            "| Statistics | Solution | E(m) | N(m) | U(m) | Position Improvement | Yaw(deg) | Pitch(deg) | Roll(deg) | Attitude Improvement |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        );
+        for r in 0..3 {
+            for (i, (name, st)) in self.names.iter().zip(&self.stats).enumerate() {
+                let (label, v) = st.rows()[r];
+                let base = self.stats[0].rows()[r].1;
+                let (pi, ai) = if i == 0 {
+                    (String::new(), String::new())
+                } else {
+                    (
+                        format!("{:.1}%", 100.0 * improvement(&base[..3], &v[..3])),
+                        format!("{:.1}%", 100.0 * improvement(&base[3..], &v[3..])),
+                    )
+                };
+                s.push_str(&format!(
+                    "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {:.3} | {:.3} | {:.3} | {} |\n",
+                    if i == 0 { label } else { "" },
+                    name,
+                    v[0],
+                    v[1],
+                    v[2],
+                    pi,
+                    v[3],
+                    v[4],
+                    v[5],
+                    ai
+                ));
+            }
+        }
+        s
+    }
+
+    pub fn to_json(&self) -> serde_json::Value {
+        let mut rows = Vec::new();
+        for (i, (name, st)) in self.names.iter().zip(&self.stats).enumerate() {
+            let mut o = st.to_json();
+            o["name"] = serde_json::json!(name);
+            if i > 0 {
+                let b = &self.stats[0];
+                let mut imp = serde_json::Map::new();
+                for (label, v) in st.rows() {
+                    let bv = b
+                        .rows()
+                        .iter()
+                        .find(|r| r.0 == label)
+                        .map(|r| r.1)
+                        .unwrap_or_default();
+                    imp.insert(
+                        label.to_lowercase(),
+                        serde_json::json!({
+                            "position": improvement(&bv[..3], &v[..3]),
+                            "attitude": improvement(&bv[3..], &v[3..]),
+                        }),
+                    );
+                }
+                o["improvement"] = serde_json::Value::Object(imp);
+            }
+            rows.push(o);
+        }
+        serde_json::json!({ "baseline": self.names.first(), "solutions": rows })
+    }
+}
+
+/// Horizontal error of the solution (moved to the antenna by `lever`) at the end of each
+/// outage, against the last withheld fix in it: `(start, end, error m)`.
+pub fn outage_errors(
+    solution: &[NavSample],
+    gnss: &[vimu_io::GnssFix],
+    outages: &[(f64, f64)],
+    lever: &Vector3<f64>,
+) -> Vec<(f64, f64, f64)> {
+    let ant = shift_point(solution, lever);
+    outages
+        .iter()
+        .filter_map(|&(a, b)| {
+            let fix = gnss.iter().rev().find(|f| f.t >= a && f.t < b)?;
+            let s = interpolate(&ant, fix.t)?;
+            let d = enu_offset(&Geodetic::new(fix.lat, fix.lon, fix.h), &s.pos);
+            Some((a, b, d.x.hypot(d.y)))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn improvement_reproduces_the_papers_table_iv() {
+        // RMS rows of Table IV.
+        let p = improvement(&[0.791, 1.072, 2.162], &[0.412, 0.443, 0.761]);
+        let a = improvement(&[0.393, 0.014, 0.017], &[0.070, 0.007, 0.008]);
+        assert_eq!(format!("{:.1}", 100.0 * p), "61.7");
+        assert_eq!(format!("{:.1}", 100.0 * a), "82.0");
+        // MAX and CEP95 rows: the paper's figures are 72.9 / 81.8 / 75.7 / 78.9 %; from the
+        // rounded table values the formula gives 72.95 / 81.82 / 75.78 / 78.94 % (the paper
+        // truncates, or computed from unrounded values), so within 0.1 point.
+        for (base, new, paper) in [
+            ([2.900, 2.010, 9.200], [1.858, 1.118, 1.549], 72.9),
+            ([0.801, 0.078, 0.069], [0.143, 0.023, 0.024], 81.8),
+            ([0.963, 0.677, 6.157], [0.880, 0.719, 1.007], 75.7),
+            ([0.575, 0.025, 0.024], [0.120, 0.012, 0.013], 78.9),
+        ] {
+            let x = 100.0 * improvement(&base, &new);
+            assert!((x - paper).abs() <= 0.1, "{x} vs {paper}");
+        }
+    }
+
+    #[test]
+    fn statistics_of_known_errors() {
+        // Errors 1..=100 (scaled per axis): RMS sqrt(mean k²), MAX 100, 95th percentile 95.05.
+        let mut e = ErrorSeries::default();
+        for k in 1..=100 {
+            let x = k as f64;
+            e.t.push(x);
+            e.err.push([x, -x, 2.0 * x, x, 0.0, -x]);
+        }
+        let s = e.stats();
+        let rms = (338350.0f64 / 100.0).sqrt();
+        assert!((s.rms[0] - rms).abs() < 1e-9 && (s.rms[2] - 2.0 * rms).abs() < 1e-9);
+        assert_eq!(s.max[1], 100.0);
+        assert!((s.cep95[5] - 95.05).abs() < 1e-9);
+        assert_eq!(s.rms[4], 0.0);
+        let j = s.to_json();
+        assert_eq!(j["max"]["u"], 200.0);
+        assert!(j["cep95"]["roll"].as_f64().is_some());
+    }
+
+    #[test]
+    fn errors_are_enu_metres_and_wrapped_degrees() {
+        let truth_pos = Geodetic::from_degrees(30.0, 114.0, 10.0);
+        let truth = vec![TruthSample {
+            t: 1.0,
+            lat: truth_pos.lat,
+            lon: truth_pos.lon,
+            h: truth_pos.h,
+            vel_ned: Vector3::zeros(),
+            roll: 0.0,
+            pitch: 0.0,
+            yaw: 179.5f64.to_radians(),
+        }];
+        // 3 m east, 1 m north, 2 m up, yaw -179.5 deg: 1 deg of yaw error, not 359.
+        let pos = from_ned_offset(&truth_pos, &Vector3::new(1.0, 3.0, -2.0)).unwrap();
+        let s = NavSample {
+            t: 0.0,
+            pos,
+            vel_ned: Vector3::zeros(),
+            att: Euler::from_degrees(0.0, 0.0, -179.5).to_quat(),
+            std: None,
+        };
+        let mut s2 = s;
+        s2.t = 2.0;
+        let e = ErrorSeries::compute(&[s, s2], &truth, 0.0).unwrap();
+        let v = e.err[0];
+        assert!((v[0] - 3.0).abs() < 1e-6 && (v[1] - 1.0).abs() < 1e-6 && (v[2] - 2.0).abs() < 1e-6);
+        assert!((v[3] - 1.0).abs() < 1e-9, "{}", v[3]);
+        assert!(ErrorSeries::compute(&[s, s2], &truth, 5.0).is_err());
+    }
+}

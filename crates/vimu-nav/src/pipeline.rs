@@ -1,0 +1,623 @@
+//! The navigation runs behind `vimu nav` and `vimu eval nav`: loading a sequence folder or a
+//! recording with a TOML configuration, running a solver, and writing the solution, the
+//! metrics, the outage errors and the plots.
+//!
+//! Points on the vehicle: the solvers estimate the state of the IMU that is processed. The
+//! written solution is moved (by the body-frame lever arm) to the *output point*: the truth's
+//! point where the sequence has truth (so that solutions of different IMUs compare directly),
+//! otherwise the vehicle reference point.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use serde::Deserialize;
+use vimu_allan::SensorProfile;
+use vimu_core::{Euler, IncrementSample, NavState};
+use vimu_io::formats::{TextImuSpec, read_rtklib_pos, read_text_imu};
+use vimu_io::{GnssFix, ImuRole, Sequence, TruthSample, ValidationConfig};
+
+use crate::input::{
+    InitialState, InputConfig, align_moving, mounting_dcm, outage_windows, prepare, to_vehicle_frame,
+};
+use crate::metrics::{ErrorSeries, Stats, Table, as_truth, compare, outage_errors, shift_point};
+use crate::plot::{Series, cdf_points, line_chart};
+use crate::smoother::{EarthHandling, SmootherConfig, run_smoother};
+use crate::solution::{NavSample, write_solution};
+use crate::{EkfConfig, ImuStochastic, NavError, PyGtsam, SolveMode, run_ekf, run_ins};
+
+/// Which solver.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Solver {
+    /// Pure strapdown from the initial state.
+    Ins,
+    /// Forward EKF.
+    Ekf,
+    /// EKF with the RTS backward pass.
+    EkfRts,
+    /// GTSAM factor-graph smoother.
+    Smoother,
+}
+
+/// How the run is started.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InitMode {
+    /// From the truth at the first IMU time (KF-GINS "given initial state").
+    Truth,
+    /// Moving-start alignment from GNSS velocity.
+    Gnss,
+}
+
+/// Data ready for a solver, with the geometry that relates its points.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// Increments in the vehicle body frame on the GNSS time scale.
+    pub imu: Vec<IncrementSample>,
+    pub gnss: Vec<GnssFix>,
+    /// Antenna relative to the IMU, body frame, m.
+    pub lever_arm: Vector3<f64>,
+    /// Output point relative to the IMU, body frame, m.
+    pub output_point: Vector3<f64>,
+    /// Truth at the output point.
+    pub truth: Option<Vec<TruthSample>>,
+    pub repairs: Vec<String>,
+    /// The filter model the data come with (recordings whose configuration gives noise).
+    pub model: Option<ImuStochastic>,
+    /// Minimum GNSS speed for a moving-start alignment, m/s.
+    pub align_min_speed: f64,
+}
+
+fn io(e: vimu_io::Error) -> NavError {
+    NavError::Input(e.to_string())
+}
+
+/// IMU of a sequence: a role, or a file standing in for the low-cost IMU (a virtual IMU).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ImuChoice {
+    Role(ImuRole),
+    File(PathBuf),
+}
+
+/// A sequence folder's IMU (role or drop-in file), GNSS and truth, checked.
+pub fn scenario_from_sequence(
+    dir: &Path,
+    choice: &ImuChoice,
+    input: &InputConfig,
+) -> Result<Scenario, NavError> {
+    let seq = Sequence::open(dir).map_err(io)?;
+    let (entry, path) = match choice {
+        ImuChoice::Role(r) => {
+            let e = seq
+                .imu_entry(*r)
+                .ok_or_else(|| NavError::Input(format!("sequence {} has no {r:?} IMU", dir.display())))?;
+            (e.clone(), seq.path_of(&e.file))
+        }
+        ImuChoice::File(f) => {
+            let e = seq
+                .imu_entry(ImuRole::Lowcost)
+                .or_else(|| seq.meta.imu.first())
+                .ok_or_else(|| NavError::Input(format!("sequence {} names no IMU", dir.display())))?;
+            (e.clone(), f.clone())
+        }
+    };
+    let series = vimu_io::read_imu(&path).map_err(io)?;
+    let incs = series
+        .to_increments(1.0 / seq.meta.rate_hz)
+        .map_err(|e| NavError::Input(format!("{}: {e}", path.display())))?;
+    let c = mounting_dcm(&[entry.mounting_rpy_deg]);
+    let imu = to_vehicle_frame(&incs, &c, entry.time_offset_s);
+    let gnss_entry = seq
+        .meta
+        .gnss
+        .as_ref()
+        .ok_or_else(|| NavError::Input(format!("sequence {} has no GNSS", dir.display())))?;
+    let gnss = seq.read_gnss().map_err(io)?.unwrap_or_default();
+    let imu_lever = Vector3::from(entry.lever_arm_m);
+    let ant = Vector3::from(gnss_entry.antenna_lever_arm_m);
+    let (truth, point) = match &seq.meta.truth {
+        Some(t) => {
+            let p = match t.point.as_str() {
+                "vehicle" => Vector3::zeros(),
+                "antenna" => ant,
+                "reference_imu" => seq
+                    .imu_entry(ImuRole::Reference)
+                    .map(|e| Vector3::from(e.lever_arm_m))
+                    .unwrap_or_default(),
+                file => seq
+                    .meta
+                    .imu
+                    .iter()
+                    .find(|e| e.file == file)
+                    .map(|e| Vector3::from(e.lever_arm_m))
+                    .unwrap_or_default(),
+            };
+            (seq.read_truth().map_err(io)?, p)
+        }
+        None => (None, Vector3::zeros()),
+    };
+    let p = prepare(imu, gnss, input)?;
+    Ok(Scenario {
+        imu: p.imu,
+        gnss: p.gnss,
+        lever_arm: ant - imu_lever,
+        output_point: point - imu_lever,
+        truth,
+        repairs: p.repairs,
+        model: None,
+        align_min_speed: 3.0,
+    })
+}
+
+/// A recording's configuration (`vimu nav --config`): formats, mounting, lever arms, time
+/// offset, and optionally the noise its author states.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecordingConfig {
+    pub imu: ImuConfig,
+    pub gnss: GnssConfig,
+    #[serde(default)]
+    pub noise: Option<NoiseConfig>,
+    #[serde(default = "default_min_speed")]
+    pub align_min_speed_m_s: f64,
+}
+
+fn default_min_speed() -> f64 {
+    3.0
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImuConfig {
+    /// `rtklib_car_csv` (t_gpst_s, acc, gyro) or `vimu` (a sequence IMU file).
+    pub format: String,
+    /// Roll-pitch-yaw rotations from the vehicle frame to the IMU axes, in order, deg.
+    pub mounting_rpy_deg: Vec<[f64; 3]>,
+    /// IMU relative to the vehicle reference point, vehicle body frame, m.
+    #[serde(default)]
+    pub lever_arm_m: [f64; 3],
+    /// Added to the IMU stamps, s.
+    #[serde(default)]
+    pub time_offset_s: f64,
+    /// Nominal rate (for the first sample's interval), Hz.
+    pub rate_hz: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GnssConfig {
+    /// `rtklib_pos` or `vimu` (a sequence gnss.csv).
+    pub format: String,
+    /// Antenna relative to the vehicle reference point, vehicle body frame, m.
+    pub antenna_lever_arm_m: [f64; 3],
+    /// Keep only fixes of RTKLIB quality Q at most this (1 fixed, 2 float, 5 single).
+    #[serde(default = "default_q")]
+    pub max_rtklib_q: u32,
+}
+
+fn default_q() -> u32 {
+    2
+}
+
+/// Noise of a recording when no sensor profile is given.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseConfig {
+    pub gyro_deg_s_sqrt_hz: f64,
+    pub accel_ug_sqrt_hz: f64,
+    pub gyro_bias_deg_h: f64,
+    pub accel_bias_mg: f64,
+    pub bias_corr_time_s: f64,
+    pub scale_factor_ppm: f64,
+}
+
+impl RecordingConfig {
+    pub fn load(path: &Path) -> Result<Self, NavError> {
+        let text = std::fs::read_to_string(path).map_err(|e| NavError::Io {
+            path: path.to_path_buf(),
+            what: e.to_string(),
+        })?;
+        toml::from_str(&text).map_err(|e| NavError::Parse {
+            path: path.to_path_buf(),
+            line: 0,
+            what: e.to_string(),
+        })
+    }
+}
+
+/// A recording that is not a sequence folder: IMU and GNSS files plus a configuration.
+pub fn scenario_from_files(
+    imu_path: &Path,
+    gnss_path: &Path,
+    cfg: &RecordingConfig,
+    input: &InputConfig,
+) -> Result<Scenario, NavError> {
+    let series = match cfg.imu.format.as_str() {
+        "rtklib_car_csv" => {
+            read_text_imu(
+                imu_path,
+                &TextImuSpec::rtklib_car_csv(),
+                &ValidationConfig::strict(),
+            )
+            .map_err(io)?
+            .0
+        }
+        "vimu" => vimu_io::read_imu(imu_path).map_err(io)?,
+        f => {
+            return Err(NavError::Input(format!(
+                "IMU format {f:?}: use rtklib_car_csv or vimu"
+            )));
+        }
+    };
+    let incs = series
+        .to_increments(1.0 / cfg.imu.rate_hz)
+        .map_err(|e| NavError::Input(format!("{}: {e}", imu_path.display())))?;
+    let imu = to_vehicle_frame(
+        &incs,
+        &mounting_dcm(&cfg.imu.mounting_rpy_deg),
+        cfg.imu.time_offset_s,
+    );
+    let mut gnss = match cfg.gnss.format.as_str() {
+        "rtklib_pos" => {
+            read_rtklib_pos(gnss_path, &ValidationConfig::strict())
+                .map_err(io)?
+                .0
+        }
+        "vimu" => vimu_io::read_gnss(gnss_path).map_err(io)?,
+        f => {
+            return Err(NavError::Input(format!(
+                "GNSS format {f:?}: use rtklib_pos or vimu"
+            )));
+        }
+    };
+    let n0 = gnss.len();
+    let qmax = cfg.gnss.max_rtklib_q;
+    // RTKLIB's Q: 1 fixed ... 6 PPP; a status the file does not give is kept.
+    let q_of = |st: vimu_io::GnssStatus| (1..=6).find(|&q| vimu_io::GnssStatus::from_rtklib_q(q) == Some(st));
+    gnss.retain(|f| f.status == vimu_io::GnssStatus::Unknown || q_of(f.status).is_some_and(|q| q <= qmax));
+    let mut p = prepare(imu, gnss, input)?;
+    if p.gnss.len() < n0 {
+        p.repairs.insert(
+            0,
+            format!(
+                "{} GNSS fixes above quality Q = {qmax} left out",
+                n0 - p.gnss.len()
+            ),
+        );
+    }
+    let imu_lever = Vector3::from(cfg.imu.lever_arm_m);
+    let model = cfg.noise.as_ref().map(|n| {
+        ImuStochastic::simple(
+            n.gyro_deg_s_sqrt_hz.to_radians(),
+            n.accel_ug_sqrt_hz * 1e-6 * vimu_io::validate::G0,
+            (n.gyro_bias_deg_h / 3600.0).to_radians(),
+            n.accel_bias_mg * 1e-3 * vimu_io::validate::G0,
+            n.bias_corr_time_s,
+            n.scale_factor_ppm * 1e-6,
+        )
+    });
+    Ok(Scenario {
+        imu: p.imu,
+        gnss: p.gnss,
+        lever_arm: Vector3::from(cfg.gnss.antenna_lever_arm_m) - imu_lever,
+        output_point: -imu_lever,
+        truth: None,
+        repairs: p.repairs,
+        model,
+        align_min_speed: cfg.align_min_speed_m_s,
+    })
+}
+
+/// A sensor profile by name (`lowcost` = `hguide-i300`, `reference` = `novatel-isa-100c`, any
+/// stem of `scenarios/profiles/`) or by path.
+pub fn load_profile(name: &str) -> Result<SensorProfile, NavError> {
+    let stem = match name {
+        "lowcost" => "hguide-i300",
+        "reference" => "novatel-isa-100c",
+        s => s,
+    };
+    let direct = PathBuf::from(name);
+    let candidates = [
+        direct.clone(),
+        PathBuf::from(format!("scenarios/profiles/{stem}.toml")),
+        PathBuf::from(format!(
+            "{}/../../scenarios/profiles/{stem}.toml",
+            env!("CARGO_MANIFEST_DIR")
+        )),
+    ];
+    let path = candidates.iter().find(|p| p.is_file()).ok_or_else(|| {
+        NavError::Input(format!(
+            "no sensor profile {name:?} (a file, or a name in scenarios/profiles)"
+        ))
+    })?;
+    SensorProfile::load(path).map_err(|e| NavError::Input(e.to_string()))
+}
+
+/// Everything about a run but the data.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSpec {
+    pub solver: Solver,
+    pub model: ImuStochastic,
+    pub init: InitMode,
+    /// `(every, length)` of GNSS outages, s.
+    pub outage: Option<(f64, f64)>,
+    pub use_gnss_velocity: bool,
+    pub smoother_mode: SolveMode,
+    pub earth: EarthHandling,
+}
+
+/// A finished run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunResult {
+    /// At the output point, IMU rate.
+    pub solution: Vec<NavSample>,
+    pub init: InitialState,
+    pub outages: Vec<(f64, f64)>,
+    /// `(start, end, horizontal error m)` at the end of each outage.
+    pub outage_errors: Vec<(f64, f64, f64)>,
+    pub stats: Option<Stats>,
+    pub errors: Option<ErrorSeries>,
+    pub seconds: f64,
+    pub gnss_used: usize,
+}
+
+fn truth_initial(s: &Scenario) -> Result<InitialState, NavError> {
+    let truth = s
+        .truth
+        .as_ref()
+        .ok_or_else(|| NavError::Input("--init truth needs a sequence with truth".into()))?;
+    let t0 = s.imu[0].t;
+    let tr = truth
+        .iter()
+        .find(|x| x.t >= t0)
+        .ok_or_else(|| NavError::Input("truth ends before the IMU starts".into()))?;
+    let att = Euler::new(tr.roll, tr.pitch, tr.yaw).to_quat();
+    let at_point = vimu_core::Geodetic::new(tr.lat, tr.lon, tr.h);
+    let pos = vimu_core::earth::from_ned_offset(&at_point, &(att * (-s.output_point)))
+        .map_err(|e| NavError::Input(e.to_string()))?;
+    Ok(InitialState {
+        state: NavState {
+            t: tr.t,
+            pos,
+            vel_ned: tr.vel_ned,
+            att,
+        },
+        std_pos: Vector3::repeat(0.05),
+        std_vel: Vector3::repeat(0.05),
+        std_att: Vector3::new(0.05, 0.05, 0.2).map(f64::to_radians),
+    })
+}
+
+/// Runs one solver on a scenario and evaluates it where there is truth.
+pub fn run(s: &Scenario, spec: &RunSpec) -> Result<RunResult, NavError> {
+    let started = Instant::now();
+    let init = match spec.init {
+        InitMode::Truth => truth_initial(s)?,
+        InitMode::Gnss => align_moving(&s.imu, &s.gnss, &s.lever_arm, s.align_min_speed)?,
+    };
+    let t_end = s.imu[s.imu.len() - 1].t;
+    let outages = match spec.outage {
+        Some((every, len)) => outage_windows(init.state.t, t_end, every, len)?,
+        None => Vec::new(),
+    };
+    let (raw, gnss_used) = match spec.solver {
+        Solver::Ins => (run_ins(&s.imu, &init)?, 0),
+        Solver::Ekf | Solver::EkfRts => {
+            let mut c = EkfConfig::new(spec.model, s.lever_arm);
+            c.outages = outages.clone();
+            c.smooth = spec.solver == Solver::EkfRts;
+            c.use_gnss_velocity = spec.use_gnss_velocity;
+            let o = run_ekf(&s.imu, &s.gnss, &init, &c)?;
+            (o.samples, o.updates)
+        }
+        Solver::Smoother => {
+            let mut c = SmootherConfig::new(spec.model, s.lever_arm);
+            c.outages = outages.clone();
+            c.mode = spec.smoother_mode;
+            c.earth = spec.earth;
+            let o = run_smoother(&s.imu, &s.gnss, &init, &c, &PyGtsam)?;
+            (o.samples, o.gnss_factors)
+        }
+    };
+    let seconds = started.elapsed().as_secs_f64();
+    let solution = shift_point(&raw, &s.output_point);
+    let oe = outage_errors(&solution, &s.gnss, &outages, &(s.lever_arm - s.output_point));
+    let errors = match &s.truth {
+        Some(t) => Some(ErrorSeries::compute(&solution, t, init.state.t)?),
+        None => None,
+    };
+    Ok(RunResult {
+        solution,
+        init,
+        outages,
+        outage_errors: oe,
+        stats: errors.as_ref().map(ErrorSeries::stats),
+        errors,
+        seconds,
+        gnss_used,
+    })
+}
+
+fn write(path: &Path, text: &str) -> Result<(), NavError> {
+    std::fs::write(path, text).map_err(|e| NavError::Io {
+        path: path.to_path_buf(),
+        what: e.to_string(),
+    })
+}
+
+/// Writes `solution.csv`, `metrics.json` (with truth), `outages.csv` (with outages), the plots
+/// and `run.json` (what was run, repairs, timing) into `out`.
+pub fn write_outputs(
+    out: &Path,
+    s: &Scenario,
+    r: &RunResult,
+    manifest: serde_json::Value,
+) -> Result<(), NavError> {
+    std::fs::create_dir_all(out).map_err(|e| NavError::Io {
+        path: out.to_path_buf(),
+        what: e.to_string(),
+    })?;
+    write_solution(&out.join("solution.csv"), &r.solution)?;
+    let t0 = r.init.state.t;
+    if let (Some(st), Some(e)) = (&r.stats, &r.errors) {
+        write(&out.join("metrics.json"), &format!("{:#}\n", st.to_json()))?;
+        write_error_plots(out, &[("solution".to_string(), e.clone())], t0)?;
+    }
+    if !r.outages.is_empty() {
+        let mut csv = String::from("start_s,end_s,horizontal_error_m\n");
+        for (a, b, e) in &r.outage_errors {
+            csv.push_str(&format!("{:.3},{:.3},{:.4}\n", a - t0, b - t0, e));
+        }
+        write(&out.join("outages.csv"), &csv)?;
+    }
+    let origin = r.init.state.pos;
+    let mut traj = vec![Series::new(
+        "solution",
+        r.solution
+            .iter()
+            .map(|x| {
+                let d = vimu_core::earth::enu_offset(&origin, &x.pos);
+                (d.x, d.y)
+            })
+            .collect(),
+    )];
+    let fixes: Vec<(f64, f64)> = s
+        .gnss
+        .iter()
+        .map(|f| {
+            let d = vimu_core::earth::enu_offset(&origin, &vimu_core::Geodetic::new(f.lat, f.lon, f.h));
+            (d.x, d.y)
+        })
+        .collect();
+    traj.push(Series::new("GNSS", fixes));
+    if let Some(t) = &s.truth {
+        traj.push(Series::new(
+            "truth",
+            t.iter()
+                .map(|x| {
+                    let d =
+                        vimu_core::earth::enu_offset(&origin, &vimu_core::Geodetic::new(x.lat, x.lon, x.h));
+                    (d.x, d.y)
+                })
+                .collect(),
+        ));
+    }
+    write(
+        &out.join("trajectory.svg"),
+        &line_chart("Trajectory", "east (m)", "north (m)", &traj, true),
+    )?;
+    let mut m = manifest;
+    m["repairs"] = serde_json::json!(s.repairs);
+    m["seconds"] = serde_json::json!(r.seconds);
+    m["gnss_updates"] = serde_json::json!(r.gnss_used);
+    m["samples"] = serde_json::json!(r.solution.len());
+    m["initial_time_s"] = serde_json::json!(t0);
+    write(&out.join("run.json"), &format!("{m:#}\n"))
+}
+
+/// ENU and attitude error plots over time and their CDFs for several solutions.
+pub fn write_error_plots(out: &Path, series: &[(String, ErrorSeries)], t0: f64) -> Result<(), NavError> {
+    let names = ["E", "N", "U", "yaw", "pitch", "roll"];
+    for (file, axes, unit) in [
+        ("errors_enu.svg", 0..3, "m"),
+        ("errors_attitude.svg", 3..6, "deg"),
+    ] {
+        let mut lines = Vec::new();
+        for (name, e) in series {
+            for a in axes.clone() {
+                let label = if series.len() == 1 {
+                    names[a].to_string()
+                } else {
+                    format!("{name} {}", names[a])
+                };
+                lines.push(Series::new(
+                    label,
+                    e.t.iter().zip(&e.err).map(|(t, v)| (t - t0, v[a])).collect(),
+                ));
+            }
+        }
+        let title = if unit == "m" {
+            "Position error (ENU)"
+        } else {
+            "Attitude error"
+        };
+        write(
+            &out.join(file),
+            &line_chart(title, "time (s)", &format!("error ({unit})"), &lines, false),
+        )?;
+    }
+    let cdf = |f: &dyn Fn(&ErrorSeries) -> Vec<f64>| -> Vec<Series> {
+        series
+            .iter()
+            .map(|(n, e)| Series::new(n.clone(), cdf_points(&f(e))))
+            .collect()
+    };
+    write(
+        &out.join("cdf_horizontal.svg"),
+        &line_chart(
+            "CDF of horizontal position error",
+            "error (m)",
+            "fraction",
+            &cdf(&|e| e.sorted_horizontal()),
+            false,
+        ),
+    )?;
+    write(
+        &out.join("cdf_vertical.svg"),
+        &line_chart(
+            "CDF of vertical position error",
+            "error (m)",
+            "fraction",
+            &cdf(&|e| e.sorted_abs(2)),
+            false,
+        ),
+    )?;
+    write(
+        &out.join("cdf_yaw.svg"),
+        &line_chart(
+            "CDF of yaw error",
+            "error (deg)",
+            "fraction",
+            &cdf(&|e| e.sorted_abs(3)),
+            false,
+        ),
+    )
+}
+
+/// `vimu eval nav`: several solutions against one truth (a `truth.csv`, a sequence's truth, or
+/// a reference solution), the first the baseline. Writes `table.md`, `table.json` and plots.
+pub fn eval_solutions(
+    truth: &[TruthSample],
+    solutions: &[(String, Vec<NavSample>)],
+    from_t: f64,
+    out: &Path,
+) -> Result<Table, NavError> {
+    let (table, series) = compare(solutions, truth, from_t)?;
+    std::fs::create_dir_all(out).map_err(|e| NavError::Io {
+        path: out.to_path_buf(),
+        what: e.to_string(),
+    })?;
+    write(&out.join("table.md"), &table.markdown())?;
+    write(&out.join("table.json"), &format!("{:#}\n", table.to_json()))?;
+    let named: Vec<(String, ErrorSeries)> = table.names.iter().cloned().zip(series).collect();
+    let t0 = named
+        .iter()
+        .filter_map(|(_, e)| e.t.first())
+        .fold(f64::INFINITY, |a, b| a.min(*b));
+    write_error_plots(out, &named, t0)?;
+    Ok(table)
+}
+
+/// Truth for `eval nav`: a sequence folder's truth, or a file in the truth or solution layout.
+pub fn load_truth(path: &Path) -> Result<Vec<TruthSample>, NavError> {
+    if path.is_dir() {
+        let seq = Sequence::open(path).map_err(io)?;
+        return seq
+            .read_truth()
+            .map_err(io)?
+            .ok_or_else(|| NavError::Input(format!("sequence {} has no truth", path.display())));
+    }
+    match vimu_io::read_truth(path) {
+        Ok(t) => Ok(t),
+        Err(_) => Ok(as_truth(&crate::solution::read_solution(path)?)),
+    }
+}

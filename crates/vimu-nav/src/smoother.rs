@@ -1,0 +1,355 @@
+//! The factor-graph smoother: GTSAM 4.3 (through [`crate::graph`]) with combined IMU
+//! preintegration factors between GNSS epochs, GNSS position factors with the antenna lever
+//! arm, priors on the first state, batch Levenberg-Marquardt or ISAM2.
+//!
+//! **The approximation.** GTSAM's preintegration integrates `Ṙ = R [ω×]`, `v̇ = R f + g` in a
+//! Cartesian frame with one constant gravity vector. vimu's navigation frame is the local NED
+//! frame of the current position on the rotating WGS84 Earth. The graph works in the NED
+//! *tangent frame* `t` at the initial position, fixed to the Earth; there the exact equations
+//! are `Ṙ = R [ω_ib×] - [ω_ie^t×] R` and `v̇ = R f - 2 ω_ie^t × v + g^t(r)`, with `g^t(r)`
+//! normal gravity at `r` (direction and magnitude change along the route: 1.6e-4 rad and a
+//! horizontal 1.5e-3 m/s² per km). Two ways to meet GTSAM's model are offered:
+//!
+//! * [`EarthHandling::Compensated`] (default): each IMU sample is corrected before
+//!   preintegration, `ω' = ω - Rᵀ ω_ie^t` and `f' = f + Rᵀ (g^t(r) - g₀ - 2 ω_ie^t × v)`, with
+//!   `R, r, v` from the forward EKF run (errors of that reference enter only through Earth-rate
+//!   and Coriolis-size terms); GTSAM then runs with `g₀` and no Coriolis, and its model is
+//!   exact up to that reference's error.
+//! * [`EarthHandling::Coriolis`]: the raw samples, GTSAM's own `omega_coriolis = ω_ie^t`
+//!   (GTSAM treats the navigation frame as rotating at that rate, which is what the Earth-fixed
+//!   tangent frame does), and one gravity vector `[0, 0, γ]` with γ at the route's mean
+//!   latitude and height: the gravity direction and magnitude change along the route are
+//!   left out.
+//!
+//! The figure each costs is measured in the tests (ideal IMU of a simulated drive).
+//!
+//! GTSAM's IMU factor models biases as random walks: the GM driving noise of the filter's
+//! model is used as the walk density. It has no scale-factor states. Output at the IMU rate:
+//! from each solved epoch the vimu-core mechanization runs to the next with the epoch's
+//! biases removed, and the mismatch at the next epoch is spread linearly over the interval.
+
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use vimu_core::attitude::{attitude_error, quat_from_rotvec};
+use vimu_core::earth::{
+    dcm_ecef_to_ned, ecef_to_geodetic, from_ned_offset, geodetic_to_ecef, ned_offset, normal_gravity,
+    wgs84::OMEGA_IE,
+};
+use vimu_core::{Geodetic, IncrementSample, Mechanizer, NavState};
+use vimu_io::GnssFix;
+
+use crate::ekf::{EkfConfig, ImuErrors, run_ekf};
+use crate::graph::{
+    FactorGraphBackend, GnssPosition, GraphEpoch, GraphProblem, GraphState, ImuMeasurement, ImuNoise,
+    PriorSigmas, SolveMode,
+};
+use crate::input::{InitialState, in_outage};
+use crate::solution::NavSample;
+use crate::{ImuStochastic, NavError};
+
+/// How the Earth's rotation and gravity field meet GTSAM's fixed-gravity model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EarthHandling {
+    Compensated,
+    Coriolis,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct SmootherConfig {
+    pub model: ImuStochastic,
+    /// Antenna relative to the IMU, body frame, m.
+    pub lever_arm: Vector3<f64>,
+    pub outages: Vec<(f64, f64)>,
+    pub mode: SolveMode,
+    pub earth: EarthHandling,
+}
+
+impl SmootherConfig {
+    pub fn new(model: ImuStochastic, lever_arm: Vector3<f64>) -> Self {
+        SmootherConfig {
+            model,
+            lever_arm,
+            outages: Vec::new(),
+            mode: SolveMode::Batch,
+            earth: EarthHandling::Compensated,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct SmootherOutput {
+    /// At the IMU rate from the initial time on.
+    pub samples: Vec<NavSample>,
+    /// The solved states at the graph epochs, geodetic.
+    pub epochs: Vec<NavSample>,
+    /// Gyro and accelerometer bias at each epoch.
+    pub biases: Vec<(Vector3<f64>, Vector3<f64>)>,
+    pub gnss_factors: usize,
+    /// GTSAM's total weighted squared error at the solution.
+    pub graph_error: f64,
+}
+
+/// The Earth-fixed NED tangent frame at an origin.
+struct Tangent {
+    r0: Vector3<f64>,
+    c_et: Matrix3<f64>,
+    w_ie: Vector3<f64>,
+}
+
+impl Tangent {
+    fn new(o: &Geodetic) -> Self {
+        let c_et = dcm_ecef_to_ned(o.lat, o.lon);
+        Tangent {
+            r0: geodetic_to_ecef(o),
+            c_et,
+            w_ie: c_et * Vector3::new(0.0, 0.0, OMEGA_IE),
+        }
+    }
+    fn pos(&self, g: &Geodetic) -> Vector3<f64> {
+        self.c_et * (geodetic_to_ecef(g) - self.r0)
+    }
+    fn geodetic(&self, p: &Vector3<f64>) -> Result<Geodetic, NavError> {
+        ecef_to_geodetic(&(self.r0 + self.c_et.transpose() * p))
+            .map_err(|e| NavError::Numerical(e.to_string()))
+    }
+    /// Rotation from the local NED frame at `g` to the tangent frame.
+    fn c_nt(&self, g: &Geodetic) -> Matrix3<f64> {
+        self.c_et * dcm_ecef_to_ned(g.lat, g.lon).transpose()
+    }
+    fn rot_nt(&self, g: &Geodetic) -> UnitQuaternion<f64> {
+        UnitQuaternion::from_matrix(&self.c_nt(g))
+    }
+    fn gravity(&self, g: &Geodetic) -> Vector3<f64> {
+        self.c_nt(g) * Vector3::new(0.0, 0.0, normal_gravity(g.lat, g.h))
+    }
+    fn state(&self, s: &NavState) -> (Vector3<f64>, Vector3<f64>, UnitQuaternion<f64>) {
+        let q = self.rot_nt(&s.pos);
+        (self.pos(&s.pos), q * s.vel_ned, q * s.att)
+    }
+    fn nav_state(&self, t: f64, g: &GraphState) -> Result<NavState, NavError> {
+        let pos = self.geodetic(&g.pos)?;
+        let q = self.rot_nt(&pos).inverse();
+        Ok(NavState {
+            t,
+            pos,
+            vel_ned: q * g.vel,
+            att: q * g.att,
+        })
+    }
+}
+
+fn max3(v: &Vector3<f64>, floor: f64) -> f64 {
+    v.max().max(floor)
+}
+
+/// Runs the smoother from `init` over the IMU increments after `init.state.t`.
+pub fn run_smoother(
+    imu: &[IncrementSample],
+    gnss: &[GnssFix],
+    init: &InitialState,
+    cfg: &SmootherConfig,
+    backend: &dyn FactorGraphBackend,
+) -> Result<SmootherOutput, NavError> {
+    // The forward EKF gives the initial guess of every epoch and the reference for the Earth
+    // compensation.
+    let mut ecfg = EkfConfig::new(cfg.model, cfg.lever_arm);
+    ecfg.outages = cfg.outages.clone();
+    let ekf = run_ekf(imu, gnss, init, &ecfg)?;
+    let reference = &ekf.samples;
+    let start = imu.partition_point(|s| s.t <= init.state.t);
+    let incs = &imu[start..];
+    let tan = Tangent::new(&init.state.pos);
+
+    // Epochs: the IMU stamp nearest each fix (one epoch per stamp), and the initial state.
+    let mut ep_idx: Vec<usize> = vec![0]; // index into reference (0 = initial state)
+    let mut ep_fix: Vec<Option<&GnssFix>> = vec![None];
+    let mut j = 0usize;
+    for f in gnss.iter().filter(|f| f.t > init.state.t) {
+        while j + 1 < incs.len() && (incs[j + 1].t - f.t).abs() <= (incs[j].t - f.t).abs() {
+            j += 1;
+        }
+        if j >= incs.len() || (incs[j].t - f.t).abs() > incs[j].dt {
+            continue;
+        }
+        let idx = j + 1;
+        if idx <= *ep_idx.last().unwrap_or(&0) {
+            continue;
+        }
+        ep_idx.push(idx);
+        ep_fix.push(Some(f));
+    }
+    if ep_idx.len() < 2 {
+        return Err(NavError::Input(
+            "fewer than one GNSS epoch after the initial time".into(),
+        ));
+    }
+
+    let lat_mean = gnss.iter().map(|f| f.lat).sum::<f64>() / gnss.len() as f64;
+    let h_mean = gnss.iter().map(|f| f.h).sum::<f64>() / gnss.len() as f64;
+    let (gravity, coriolis) = match cfg.earth {
+        EarthHandling::Compensated => (tan.gravity(&init.state.pos), Vector3::zeros()),
+        EarthHandling::Coriolis => (Vector3::new(0.0, 0.0, normal_gravity(lat_mean, h_mean)), tan.w_ie),
+    };
+    let meas = |k: usize| -> ImuMeasurement {
+        let s = &incs[k];
+        // GTSAM integrates each sample with the rotation at the start of its interval; the
+        // rotation (½ Δθ × Δv), sculling and coning terms of the two-sample algorithm turn the
+        // increments into the rates that make that exact to second order. Without them a turn
+        // at 6 deg/s rectifies into ~5e-4 m/s² of accelerometer error (a yaw offset of a few
+        // hundredths of a degree on ideal data).
+        let p = if k > 0 {
+            &incs[k - 1]
+        } else if start > 0 {
+            &imu[start - 1]
+        } else {
+            s
+        };
+        let dth = s.dtheta + p.dtheta.cross(&s.dtheta) / 12.0;
+        let dv = s.dvel
+            + s.dtheta.cross(&s.dvel) * 0.5
+            + (p.dtheta.cross(&s.dvel) + p.dvel.cross(&s.dtheta)) / 12.0;
+        let (mut w, mut f) = (dth / s.dt, dv / s.dt);
+        if cfg.earth == EarthHandling::Compensated {
+            // Reference state at the middle of the interval: the mean of its two ends.
+            let (a, b) = (&reference[k], &reference[k + 1]);
+            let (_, va, qa) = tan.state(&a.state());
+            let (_, vb, qb) = tan.state(&b.state());
+            let q = qa.slerp(&qb, 0.5);
+            let v = (va + vb) * 0.5;
+            let g = tan.gravity(&b.pos);
+            let qi = q.inverse();
+            w -= qi * tan.w_ie;
+            f += qi * (g - gravity - 2.0 * tan.w_ie.cross(&v));
+        }
+        ImuMeasurement {
+            dt: s.dt,
+            accel: f,
+            gyro: w,
+        }
+    };
+    let mut epochs = Vec::with_capacity(ep_idx.len());
+    let mut guess = Vec::with_capacity(ep_idx.len());
+    let mut gnss_factors = 0;
+    for (e, (&idx, fix)) in ep_idx.iter().zip(&ep_fix).enumerate() {
+        let rs = reference[idx];
+        let (p, v, q) = tan.state(&rs.state());
+        let imu_rows = if e == 0 {
+            Vec::new()
+        } else {
+            (ep_idx[e - 1]..idx).map(meas).collect()
+        };
+        let gnss_pos = fix.filter(|f| !in_outage(f.t, &cfg.outages)).map(|f| {
+            // The fix moved to the epoch's IMU stamp with the reference velocity.
+            let pa = tan.pos(&Geodetic::new(f.lat, f.lon, f.h)) + v * (rs.t - f.t);
+            GnssPosition {
+                pos: pa,
+                sigma: f.std_ned,
+            }
+        });
+        gnss_factors += usize::from(gnss_pos.is_some());
+        epochs.push(GraphEpoch {
+            t: rs.t,
+            imu: imu_rows,
+            gnss: gnss_pos,
+        });
+        guess.push(GraphState {
+            t: rs.t,
+            pos: p,
+            vel: v,
+            att: q,
+            gyro_bias: Vector3::zeros(),
+            accel_bias: Vector3::zeros(),
+        });
+    }
+    let m = &cfg.model;
+    let (p0, v0, q0) = tan.state(&init.state);
+    let problem = GraphProblem {
+        gravity,
+        omega_coriolis: coriolis,
+        lever_arm: cfg.lever_arm,
+        noise: ImuNoise {
+            gyro_sigma: max3(&m.gyro.white, 1e-7),
+            accel_sigma: max3(&m.accel.white, 1e-6),
+            gyro_bias_rw: max3(&m.gyro.bias_random_walk(), 1e-10),
+            accel_bias_rw: max3(&m.accel.bias_random_walk(), 1e-9),
+            integration_sigma: 1e-4,
+        },
+        initial: GraphState {
+            t: init.state.t,
+            pos: p0,
+            vel: v0,
+            att: q0,
+            gyro_bias: Vector3::zeros(),
+            accel_bias: Vector3::zeros(),
+        },
+        prior: PriorSigmas {
+            pos: max3(&init.std_pos, 1e-3),
+            vel: max3(&init.std_vel, 1e-3),
+            att: max3(&init.std_att, 1e-5),
+            gyro_bias: max3(&m.gyro.bias_init_std, 1e-8),
+            accel_bias: max3(&m.accel.bias_init_std, 1e-7),
+        },
+        epochs,
+    };
+    let sol = backend.solve_from(&problem, cfg.mode, &guess)?;
+
+    let mut ep_states = Vec::with_capacity(sol.states.len());
+    for s in &sol.states {
+        ep_states.push(tan.nav_state(s.t, s)?);
+    }
+    // IMU-rate output: mechanize from each epoch, spread the mismatch at the next one.
+    let mut samples = Vec::with_capacity(incs.len() + 1);
+    samples.push(NavSample::from_state(&ep_states[0], None));
+    let n_ep = ep_states.len();
+    for e in 0..n_ep {
+        let end = if e + 1 < n_ep { ep_idx[e + 1] } else { incs.len() };
+        let errs = ImuErrors {
+            gyro_bias: sol.states[e].gyro_bias,
+            accel_bias: sol.states[e].accel_bias,
+            ..ImuErrors::default()
+        };
+        let i0 = ep_idx[e];
+        let mut mech = if i0 == 0 {
+            if start > 0 {
+                Mechanizer::with_previous_increment(ep_states[e], errs.compensate(&imu[start - 1]))
+            } else {
+                Mechanizer::new(ep_states[e])
+            }
+        } else {
+            Mechanizer::with_previous_increment(ep_states[e], errs.compensate(&incs[i0 - 1]))
+        };
+        let mut seg = Vec::with_capacity(end - i0);
+        for inc in &incs[i0..end] {
+            seg.push(
+                *mech
+                    .update(&errs.compensate(inc))
+                    .map_err(|e| NavError::Mechanization(e.to_string()))?,
+            );
+        }
+        if e + 1 < n_ep {
+            let (last, target) = (seg[seg.len() - 1], ep_states[e + 1]);
+            let dp = ned_offset(&last.pos, &target.pos);
+            let dv = target.vel_ned - last.vel_ned;
+            let dphi = attitude_error(&target.att, &last.att);
+            let (t0, t1) = (ep_states[e].t, target.t);
+            let nseg = seg.len();
+            for (k, s) in seg.iter_mut().enumerate() {
+                if k + 1 == nseg {
+                    *s = target;
+                    break;
+                }
+                let a = (s.t - t0) / (t1 - t0);
+                s.pos = from_ned_offset(&s.pos, &(dp * a)).map_err(|e| NavError::Numerical(e.to_string()))?;
+                s.vel_ned += dv * a;
+                s.att = quat_from_rotvec(&(dphi * a)) * s.att;
+            }
+        }
+        samples.extend(seg.iter().map(|s| NavSample::from_state(s, None)));
+    }
+    Ok(SmootherOutput {
+        samples,
+        epochs: ep_states.iter().map(|s| NavSample::from_state(s, None)).collect(),
+        biases: sol.states.iter().map(|s| (s.gyro_bias, s.accel_bias)).collect(),
+        gnss_factors,
+        graph_error: sol.error,
+    })
+}

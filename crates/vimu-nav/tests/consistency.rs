@@ -1,0 +1,149 @@
+//! Monte Carlo consistency of the EKF: with simulated sensors whose error processes are the
+//! ones the filter models, the averaged normalized estimation error squared (NEES) of
+//! position, velocity and attitude must lie inside the chi-square bounds.
+
+use nalgebra::Vector3;
+use vimu_allan::SensorProfile;
+use vimu_core::IncrementSample;
+use vimu_nav::sim::{SimConfig, SimData, corrupt, nav_error, perturbed_initial, simulate_drive};
+use vimu_nav::{EkfConfig, ImuStochastic, metrics::interpolate, run_ekf};
+
+/// A tactical-MEMS-like sensor whose errors are exactly of the filter's model class: white
+/// noise, one Gauss-Markov bias per axis, constant scale factors; no misalignment, no
+/// g-sensitivity, no rate random walk, no turn-on bias (which the filter would model as part
+/// of the GM process).
+const PROFILE: &str = r#"
+name = "gm-test"
+sample_rate_hz = 100.0
+[gyro]
+scale_factor_ppm = [300.0, 300.0, 300.0]
+[gyro.noise]
+arw_deg_sqrt_h = [0.15, 0.15, 0.15]
+bias_instability_deg_h = [3.0, 3.0, 3.0]
+[gyro.bias_instability_model]
+kind = "gauss_markov"
+corr_time_s = 600.0
+[accel]
+scale_factor_ppm = [300.0, 300.0, 300.0]
+[accel.noise]
+vrw_m_s_sqrt_h = [0.03, 0.03, 0.03]
+bias_instability_ug = [100.0, 100.0, 100.0]
+[accel.bias_instability_model]
+kind = "gauss_markov"
+corr_time_s = 600.0
+"#;
+
+/// Wilson-Hilferty quantile of chi-square with `k` degrees of freedom at normal quantile `z`.
+fn chi2_quantile(k: f64, z: f64) -> f64 {
+    let a = 2.0 / (9.0 * k);
+    k * (1.0 - a + z * a.sqrt()).powi(3)
+}
+
+/// Mean NEES (9 dof) per recorded time over `runs` Monte Carlo runs; the fraction of times
+/// inside the two-sided 95 % interval and the grand mean.
+fn nees(
+    d: &SimData,
+    profile: &SensorProfile,
+    filter_model: ImuStochastic,
+    runs: u64,
+    lever: Vector3<f64>,
+) -> (f64, f64) {
+    let mut sums: Vec<f64> = Vec::new();
+    let mut times: Vec<f64> = Vec::new();
+    for r in 0..runs {
+        let imu: Vec<IncrementSample> = corrupt(&d.ideal, profile, 1000 + r).unwrap();
+        let init = perturbed_initial(
+            &d.states[0],
+            Vector3::repeat(0.3),
+            Vector3::repeat(0.05),
+            Vector3::new(0.1, 0.1, 0.5).map(f64::to_radians),
+            2000 + r,
+        )
+        .unwrap();
+        let mut cfg = EkfConfig::new(filter_model, lever);
+        cfg.record_cov_every_s = Some(1.0);
+        let out = run_ekf(&imu, &d.gnss, &init, &cfg).unwrap();
+        if sums.is_empty() {
+            sums = vec![0.0; out.covariances.len()];
+            times = out.covariances.iter().map(|c| c.0).collect();
+        }
+        for (k, (t, p)) in out.covariances.iter().enumerate() {
+            let est = interpolate(&out.samples, *t).unwrap().state();
+            let i = ((t - d.states[0].t) * 100.0).round() as usize;
+            let e = nav_error(&est, &d.states[i]);
+            let pinv = p.try_inverse().unwrap();
+            sums[k] += (e.transpose() * pinv * e)[0];
+        }
+    }
+    let m = runs as f64;
+    let (lo, hi) = (
+        chi2_quantile(9.0 * m, -1.96) / m,
+        chi2_quantile(9.0 * m, 1.96) / m,
+    );
+    let avg: Vec<f64> = sums.iter().map(|s| s / m).collect();
+    // Skip the first 10 s, where the initial transient is still being resolved.
+    let kept: Vec<f64> = avg
+        .iter()
+        .zip(&times)
+        .filter(|(_, t)| **t >= 10.0)
+        .map(|(a, _)| *a)
+        .collect();
+    let inside = kept.iter().filter(|a| **a >= lo && **a <= hi).count() as f64 / kept.len() as f64;
+    let mean = kept.iter().sum::<f64>() / kept.len() as f64;
+    println!(
+        "runs {runs}: 95% band [{lo:.2}, {hi:.2}], inside {:.1} %, mean NEES {mean:.2}",
+        100.0 * inside
+    );
+    (inside, mean)
+}
+
+fn drive(seconds: f64) -> (SimConfig, SimData) {
+    let cfg = SimConfig {
+        duration_s: seconds,
+        imu_rate_hz: 100.0,
+        seed: 3,
+        ..SimConfig::default()
+    };
+    let d = simulate_drive(&cfg).unwrap();
+    (cfg, d)
+}
+
+fn check(seconds: f64, runs: u64) {
+    let (cfg, d) = drive(seconds);
+    let profile = SensorProfile::from_toml_str(PROFILE).unwrap();
+    let model = ImuStochastic::from_profile(&profile);
+    let (inside, mean) = nees(&d, &profile, model, runs, cfg.lever_arm);
+    // Times are correlated, so a 95 % band per time is not met at exactly 95 %: ask for 70 %
+    // of the times and the grand mean within 20 % of the 9 degrees of freedom.
+    assert!(
+        inside >= 0.7,
+        "only {:.1} % of times inside the band",
+        100.0 * inside
+    );
+    assert!((mean - 9.0).abs() < 1.8, "mean NEES {mean}");
+
+    // The same check must fail for a filter that believes its sensor is 10 times better.
+    let mut over = model;
+    over.gyro.white /= 10.0;
+    over.accel.white /= 10.0;
+    over.gyro.bias_q /= 100.0;
+    over.accel.bias_q /= 100.0;
+    over.gyro.bias_init_std /= 10.0;
+    over.accel.bias_init_std /= 10.0;
+    let (inside_over, mean_over) = nees(&d, &profile, over, runs.min(4), cfg.lever_arm);
+    assert!(
+        inside_over < 0.5 && mean_over > 20.0,
+        "overconfident filter passed: {inside_over} {mean_over}"
+    );
+}
+
+#[test]
+fn ekf_nees_within_chi_square_bounds_fast() {
+    check(120.0, 8);
+}
+
+#[test]
+#[ignore = "long Monte Carlo (about 10 min): cargo test -p vimu-nav --release -- --ignored"]
+fn ekf_nees_within_chi_square_bounds_long() {
+    check(600.0, 50);
+}
