@@ -164,46 +164,63 @@ fn pairwise_sum(y: &[f64]) -> f64 {
     pairwise_sum(&y[..h]) + pairwise_sum(&y[h..])
 }
 
-/// Σ (c[i+2m] − 2c[i+m] + c[i])² over i = 0, stride, 2·stride, … with n terms.
-fn second_difference_sum(c: &[f64], m: usize, stride: usize, n: usize) -> f64 {
-    if stride == 1 {
-        let a = &c[..n];
-        let b = &c[m..m + n];
-        let d = &c[2 * m..2 * m + n];
-        // Eight independent accumulators so the loop vectorizes; blocks of 4096 summed
-        // pairwise to keep rounding error low on long series.
-        let mut total = 0.0;
-        let mut start = 0;
-        while start < n {
-            let end = (start + 4096).min(n);
-            let mut acc = [0.0f64; 8];
-            let (aa, bb, dd) = (&a[start..end], &b[start..end], &d[start..end]);
-            let (ca, cb, cd) = (aa.chunks_exact(8), bb.chunks_exact(8), dd.chunks_exact(8));
-            let (ra, rb, rd) = (ca.remainder(), cb.remainder(), cd.remainder());
-            for ((xa, xb), xd) in ca.zip(cb).zip(cd) {
-                for (k, slot) in acc.iter_mut().enumerate() {
-                    let v = xd[k] - 2.0 * xb[k] + xa[k];
-                    *slot += v * v;
-                }
-            }
-            let mut s = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
-            for ((xa, xb), xd) in ra.iter().zip(rb).zip(rd) {
-                let v = xd - 2.0 * xb + xa;
-                s += v * v;
-            }
-            total += s;
-            start = end;
+const BLOCK: usize = 4096;
+
+/// Σ_{i in [start, end)} (c[i+2m] − 2c[i+m] + c[i])², eight lanes so the loop vectorizes.
+#[inline]
+fn block_sum(c: &[f64], m: usize, start: usize, end: usize) -> f64 {
+    let (aa, bb, dd) = (
+        &c[start..end],
+        &c[start + m..end + m],
+        &c[start + 2 * m..end + 2 * m],
+    );
+    let mut acc = [0.0f64; 8];
+    let (ca, cb, cd) = (aa.chunks_exact(8), bb.chunks_exact(8), dd.chunks_exact(8));
+    let (ra, rb, rd) = (ca.remainder(), cb.remainder(), cd.remainder());
+    for ((xa, xb), xd) in ca.zip(cb).zip(cd) {
+        for (k, slot) in acc.iter_mut().enumerate() {
+            let v = xd[k] - 2.0 * xb[k] + xa[k];
+            *slot += v * v;
         }
-        total
-    } else {
-        (0..n)
-            .map(|j| {
-                let i = j * stride;
-                let v = c[i + 2 * m] - 2.0 * c[i + m] + c[i];
-                v * v
-            })
-            .sum()
     }
+    let mut s = ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+    for ((xa, xb), xd) in ra.iter().zip(rb).zip(rd) {
+        let v = xd - 2.0 * xb + xa;
+        s += v * v;
+    }
+    s
+}
+
+/// Overlapping sums Σ_{i<n_m} (c[i+2m] − 2c[i+m] + c[i])², n_m = len(c) − 2m, for every m,
+/// in one sweep over blocks of i so that c[i..] is read from cache for all m (the far
+/// streams c[i+m..], c[i+2m..] are the only memory traffic). Block partial sums (4096
+/// terms each) are added in order, which keeps rounding error low on long series.
+fn overlapping_sums(c: &[f64], ms: &[usize]) -> Vec<f64> {
+    let n_of = |m: usize| c.len().saturating_sub(2 * m);
+    let n_max = ms.iter().map(|&m| n_of(m)).max().unwrap_or(0);
+    let mut totals = vec![0.0; ms.len()];
+    let mut start = 0;
+    while start < n_max {
+        for (total, &m) in totals.iter_mut().zip(ms) {
+            let n = n_of(m);
+            if start < n {
+                *total += block_sum(c, m, start, (start + BLOCK).min(n));
+            }
+        }
+        start += BLOCK;
+    }
+    totals
+}
+
+/// Non-overlapping sum over i = 0, m, 2m, … with n terms.
+fn strided_sum(c: &[f64], m: usize, n: usize) -> f64 {
+    (0..n)
+        .map(|j| {
+            let i = j * m;
+            let v = c[i + 2 * m] - 2.0 * c[i + m] + c[i];
+            v * v
+        })
+        .sum()
 }
 
 fn check_series(y: &[f64], rate_hz: f64) -> Result<()> {
@@ -247,15 +264,18 @@ pub fn allan_deviation(y: &[f64], rate_hz: f64, opts: &AllanOptions) -> Result<A
     }
     let c = phase_counts(y);
     let n_phase = c.len();
+    let sums = match opts.estimator {
+        Estimator::Overlapping => overlapping_sums(&c, &ms),
+        Estimator::NonOverlapping => ms
+            .iter()
+            .map(|&m| strided_sum(&c, m, term_count(n_phase, m, opts.estimator)))
+            .collect(),
+    };
     let points = ms
         .iter()
-        .map(|&m| {
-            let stride = match opts.estimator {
-                Estimator::Overlapping => 1,
-                Estimator::NonOverlapping => m,
-            };
+        .zip(sums)
+        .map(|(&m, s)| {
             let n = term_count(n_phase, m, opts.estimator);
-            let s = second_difference_sum(&c, m, stride, n);
             let avar = s / (2.0 * n as f64 * (m as f64) * (m as f64));
             AllanPoint {
                 m,

@@ -4,7 +4,10 @@ use std::fmt::Write as _;
 
 use crate::analysis::Analysis;
 use crate::fit::basis;
-use crate::units::{acc_to_ug, arw_to_deg_sqrt_h, rate_to_deg_h, rrw_to_deg_h_sqrt_h, vrw_to_m_s_sqrt_h};
+use crate::units::{
+    acc_rrw_to_m_s_h_sqrt_h, acc_to_ug, arw_to_deg_sqrt_h, rate_to_deg_h, rrw_to_deg_h_sqrt_h,
+    vrw_to_m_s_sqrt_h,
+};
 
 const COLORS: [&str; 3] = ["#d62728", "#2ca02c", "#1f77b4"];
 const W: f64 = 560.0;
@@ -159,11 +162,11 @@ fn panel(s: &mut String, a: &Analysis, which: usize, x0: f64) {
             )
         } else {
             format!(
-                "{}: N {:.4} m/s/√h, B {:.1} µg, K {:.3e} m/s²/√s",
+                "{}: N {:.4} m/s/√h, B {:.1} µg, K {:.3} m/s/h/√h",
                 c.name,
                 vrw_to_m_s_sqrt_h(v[1]),
                 acc_to_ug(v[2]),
-                v[3]
+                acc_rrw_to_m_s_h_sqrt_h(v[3])
             )
         };
         let y = bottom + 54.0 + 18.0 * i as f64;
