@@ -74,10 +74,10 @@ pub struct Args {
     #[arg(long, default_value = "t_s")]
     pub time_col: String,
     /// Gyro x,y,z columns.
-    #[arg(long, value_delimiter = ',', num_args = 3, default_values = ["gyro_x_rad_s", "gyro_y_rad_s", "gyro_z_rad_s"])]
+    #[arg(long, value_delimiter = ',', default_values = ["gyro_x_rad_s", "gyro_y_rad_s", "gyro_z_rad_s"])]
     pub gyro_cols: Vec<String>,
     /// Accelerometer x,y,z columns.
-    #[arg(long, value_delimiter = ',', num_args = 3, default_values = ["acc_x_m_s2", "acc_y_m_s2", "acc_z_m_s2"])]
+    #[arg(long, value_delimiter = ',', default_values = ["acc_x_m_s2", "acc_y_m_s2", "acc_z_m_s2"])]
     pub acc_cols: Vec<String>,
     /// Unit of the time column.
     #[arg(long, value_enum, default_value = "s")]
