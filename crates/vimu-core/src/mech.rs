@@ -16,7 +16,7 @@
 //!    the 600 s round-trip test gave 8.3 mm and 3.0e-5 m/s of (mostly vertical) error. With it,
 //!    and with the matching navigation-frame terms `⅙ ζ × (ζ × C Δv) - (1/12) ζ × C (Δθ × Δv)`
 //!    (which make the sum cancel exactly at rest), the same test ends at 3.5 µm and 1.7e-8 m/s
-//!    and the residual falls with Δt³ instead of Δt². [`MechConfig`] switches them off to
+//!    and halving Δt cuts the residual 7.6× instead of 4×. [`MechConfig`] switches them off to
 //!    compare with KF-GINS itself.
 //!
 //!    *Refinement 2.* KF-GINS extrapolates the horizontal mid-position with the `k-1` velocity;
