@@ -193,7 +193,7 @@ impl Analysis {
         let _ = writeln!(s, "gyroscope_noise_density: {:e}", max(g.n));
         let _ = writeln!(s, "gyroscope_random_walk: {:e}", max(g.k));
         let _ = writeln!(s, "rostopic: '{topic}'");
-        let _ = writeln!(s, "update_rate: {}", self.rate_hz);
+        let _ = writeln!(s, "update_rate: {:?}", self.rate_hz);
         s
     }
 
