@@ -22,6 +22,8 @@ enum Command {
     Allan(cmd::allan::Args),
     /// Smoke pipeline that touches every native piece: MuJoCo, libtorch, GTSAM.
     Demo(cmd::demo::Args),
+    /// Simulate sequences (MuJoCo car or multirotor, paired IMUs, GNSS, truth) from a scenario or a suite.
+    Simulate(cmd::simulate::Args),
 }
 
 fn main() -> Result<()> {
@@ -29,5 +31,6 @@ fn main() -> Result<()> {
     match cli.command {
         Command::Allan(a) => cmd::allan::run(a),
         Command::Demo(a) => cmd::demo::run(a),
+        Command::Simulate(a) => cmd::simulate::run(a),
     }
 }

@@ -1,2 +1,3 @@
 pub mod allan;
 pub mod demo;
+pub mod simulate;

@@ -1,0 +1,467 @@
+//! One sequence, end to end, streamed in chunks to a vimu sequence folder.
+//!
+//! MuJoCo runs ahead of the output by an overlap of 0.1 s (100 knots). For each 10 s chunk
+//! the 1 kHz poses of each IMU site over the chunk and both overlaps become one spline
+//! trajectory; the 200 Hz intervals whose ends fall in the chunk are integrated on it, the
+//! samples older than the overlap are dropped, and the next chunk starts. A not-a-knot
+//! spline's end effects decay by ~0.27 per knot, so after 100 knots two neighbouring chunks'
+//! splines agree to rounding inside the chunk: no seam shows in the output.
+
+use nalgebra::Vector3;
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use vimu_allan::{ErrorModel, SensorProfile};
+use vimu_core::{
+    Curvilinear, Euler, Geodetic, IncrementSample, LocalPoseSample, Quadrature, SplineTrajectory, Trajectory,
+    integrate_rates,
+};
+use vimu_io::sequence::{Generator, GnssEntry, SequenceMeta, TruthEntry};
+use vimu_io::{GnssWriter, ImuEntry, ImuKind, ImuRole, ImuWriter, Sequence, TruthSample, TruthWriter};
+
+use crate::car::{Car, SETTLE_S};
+use crate::gnss::Receiver;
+use crate::mjcf;
+use crate::rig::{Platform, StepRecord};
+use crate::route::Route;
+use crate::scenario::{OutputKind, Platform as PlatformKind, Scenario, Scene, SensorRole, SensorSpec};
+use crate::{SimError, derive_seed};
+
+/// Seconds of output per chunk.
+const CHUNK_S: f64 = 10.0;
+/// Physics steps of overlap on each side of a chunk.
+const OVERLAP_STEPS: usize = 100;
+const PHYSICS_HZ: usize = 1000;
+
+pub const LOWCOST_FILE: &str = "imu_lowcost.csv";
+pub const REFERENCE_FILE: &str = "imu_reference.csv";
+pub const IDEAL_FILE: &str = "imu_ideal.csv";
+pub const GNSS_FILE: &str = "gnss.csv";
+pub const TRUTH_FILE: &str = "truth.csv";
+pub const SCENARIO_FILE: &str = "scenario.toml";
+
+/// Seed streams.
+const STREAM_ROAD_LEFT: u64 = 1;
+const STREAM_ROAD_RIGHT: u64 = 2;
+const STREAM_ENGINE: u64 = 3;
+const STREAM_LOWCOST: u64 = 4;
+const STREAM_REFERENCE: u64 = 5;
+const STREAM_GNSS: u64 = 6;
+const STREAM_ROAD_COMMON: u64 = 7;
+
+/// Where the scenario's relative paths point.
+#[derive(Clone, Debug)]
+pub struct SimContext {
+    /// Folder of the scenario file (relative `model` and profile paths).
+    pub base: PathBuf,
+    /// The scenarios folder (holds `profiles/` and `vehicles/`).
+    pub scenarios_root: PathBuf,
+}
+
+/// What a finished sequence holds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SequenceSummary {
+    pub dir: PathBuf,
+    pub imu_samples: usize,
+    pub gnss_fixes: usize,
+    /// Scene spans as (t_start, t_end, scene) of the antenna.
+    pub scene_times: Vec<(f64, f64, Scene)>,
+    pub duration_s: f64,
+}
+
+struct SensorChain {
+    spec: SensorSpec,
+    profile_name: String,
+    model: ErrorModel,
+    writer: ImuWriter,
+}
+
+fn load_profile(spec: &SensorSpec, ctx: &SimContext) -> Result<(SensorProfile, String), SimError> {
+    let path = crate::scenario::profile_path(&spec.profile, &ctx.base, &ctx.scenarios_root);
+    let mut p = SensorProfile::load(&path).map_err(|e| SimError::Profile {
+        file: path.clone(),
+        what: e.to_string(),
+    })?;
+    if let Some(bw) = spec.bandwidth_hz {
+        p.bandwidth_hz = Some(bw);
+    }
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| spec.profile.clone());
+    Ok((p, name))
+}
+
+fn imu_kind(o: OutputKind) -> ImuKind {
+    match o {
+        OutputKind::Increments => ImuKind::Increments,
+        OutputKind::Rates => ImuKind::Rates,
+    }
+}
+
+fn push(w: &mut ImuWriter, inc: &IncrementSample) -> Result<(), SimError> {
+    match w.kind() {
+        ImuKind::Increments => w.push_increment(inc)?,
+        ImuKind::Rates => w.push_rate(&inc.to_rate())?,
+    }
+    Ok(())
+}
+
+/// Duration actually simulated: the scenario's, or the route's nominal time + 10 s;
+/// `override_s` replaces both.
+pub fn duration_of(sc: &Scenario, override_s: Option<f64>) -> f64 {
+    override_s
+        .or(sc.duration_s)
+        .unwrap_or_else(|| Route::new(&sc.route, sc.origin.heading_deg.to_radians()).nominal_time() + 10.0)
+}
+
+/// Simulates `sc` for `duration` s into `out` (created; files are replaced atomically,
+/// `meta.toml` last). `progress` gets the simulated time now and then.
+pub fn simulate_sequence(
+    sc: &Scenario,
+    ctx: &SimContext,
+    out: &Path,
+    duration: f64,
+    progress: &mut dyn FnMut(f64),
+) -> Result<SequenceSummary, SimError> {
+    sc.check().map_err(|what| SimError::Scenario {
+        file: ctx.base.join(format!("{}.toml", sc.name)),
+        what,
+    })?;
+    if !(duration.is_finite() && duration >= 1.0) {
+        return Err(SimError::Invalid(format!(
+            "duration {duration} s must be at least 1 s"
+        )));
+    }
+    let model_file = sc.model_path(&ctx.base, &ctx.scenarios_root);
+    let template = std::fs::read_to_string(&model_file).map_err(|e| SimError::Model {
+        file: model_file.clone(),
+        what: format!("cannot read: {e}"),
+    })?;
+    let low = sc.sensor(SensorRole::Lowcost).clone();
+    let refr = sc.sensor(SensorRole::Reference).clone();
+    let xml = mjcf::complete(
+        &template,
+        &[("lowcost", &low), ("reference", &refr)],
+        sc.gnss.antenna_lever_arm_m,
+    )
+    .map_err(|what| SimError::Model {
+        file: model_file.clone(),
+        what,
+    })?;
+    let heading0 = sc.origin.heading_deg.to_radians();
+    let route = Route::new(&sc.route, heading0);
+    let scene_spans = route.scene_spans();
+    let mut platform: Box<dyn Platform> = match sc.platform {
+        PlatformKind::Car => Box::new(Car::new(
+            &xml,
+            &model_file,
+            route.clone(),
+            sc.road_class,
+            sc.engine,
+            heading0,
+            [
+                derive_seed(sc.seed, STREAM_ROAD_COMMON),
+                derive_seed(sc.seed, STREAM_ROAD_LEFT),
+                derive_seed(sc.seed, STREAM_ROAD_RIGHT),
+                derive_seed(sc.seed, STREAM_ENGINE),
+            ],
+        )?),
+        PlatformKind::Multirotor => Box::new(crate::multirotor::Multirotor::new(
+            &xml,
+            &model_file,
+            route.clone(),
+            sc.flight.expect("check() requires [flight]"),
+            heading0,
+            derive_seed(sc.seed, STREAM_ENGINE),
+        )?),
+    };
+
+    std::fs::create_dir_all(out).map_err(|source| SimError::File {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let rate = sc.rate_hz;
+    let dt_out = 1.0 / rate;
+    let steps_per_out = (PHYSICS_HZ as f64 / rate).round() as usize;
+    let (lp, lname) = load_profile(&low, ctx)?;
+    let (rp, rname) = load_profile(&refr, ctx)?;
+    let perr = |file: PathBuf| {
+        move |e: vimu_allan::AllanError| SimError::Profile {
+            file,
+            what: e.to_string(),
+        }
+    };
+    let mut chains = [
+        SensorChain {
+            model: ErrorModel::new(&lp, rate, derive_seed(sc.seed, STREAM_LOWCOST))
+                .map_err(perr(ctx.base.join(&low.profile)))?,
+            writer: ImuWriter::create(out.join(LOWCOST_FILE), imu_kind(low.output))?,
+            spec: low.clone(),
+            profile_name: lname,
+        },
+        SensorChain {
+            model: ErrorModel::new(&rp, rate, derive_seed(sc.seed, STREAM_REFERENCE))
+                .map_err(perr(ctx.base.join(&refr.profile)))?,
+            writer: ImuWriter::create(out.join(REFERENCE_FILE), imu_kind(refr.output))?,
+            spec: refr.clone(),
+            profile_name: rname,
+        },
+    ];
+    let mut ideal = ImuWriter::create(out.join(IDEAL_FILE), imu_kind(refr.output))?;
+    let mut truth = TruthWriter::create(out.join(TRUTH_FILE))?;
+    let mut gnss_w = GnssWriter::create(out.join(GNSS_FILE), sc.gnss.velocity)?;
+    let mut receiver = Receiver::new(
+        sc.gnss.rate_hz,
+        derive_seed(sc.seed, STREAM_GNSS),
+        sc.gnss.scenes.clone(),
+    );
+    let origin = Geodetic::from_degrees(sc.origin.lat_deg, sc.origin.lon_deg, sc.origin.h_m);
+    let frame = Curvilinear::new(origin);
+
+    let settle_steps = (SETTLE_S * PHYSICS_HZ as f64).round() as usize;
+    let n_out = (duration * rate).round() as usize;
+    let total_steps = settle_steps + n_out * steps_per_out + OVERLAP_STEPS + 1;
+    let steps_per_gnss = (PHYSICS_HZ as f64 / sc.gnss.rate_hz).round() as usize;
+    let chunk_out = (CHUNK_S * rate).round() as usize;
+    let quad = Quadrature { substeps: 1 };
+
+    let mut buf: [VecDeque<LocalPoseSample>; 2] = [VecDeque::new(), VecDeque::new()];
+    let mut done_out = 0usize; // output intervals written (k = 1..=done_out)
+    let mut gnss_fixes = 0usize;
+    let mut scene_times: Vec<(f64, f64, Scene)> = Vec::new();
+    let mut span_idx = 0usize;
+    let t_of = |i: usize| i as f64 / PHYSICS_HZ as f64 - SETTLE_S;
+
+    for i in 0..total_steps {
+        let mut rec: StepRecord = platform.step()?;
+        rec.t = t_of(i);
+        for (k, b) in buf.iter_mut().enumerate() {
+            b.push_back(LocalPoseSample {
+                t: rec.t,
+                ned: rec.imu[k].ned,
+                att: rec.imu[k].att,
+                rate_nb_body: Some(rec.imu[k].rate),
+            });
+        }
+        if i >= settle_steps && rec.t <= duration + 1e-9 {
+            // Scene spans in time, from the antenna's progress along the route.
+            while span_idx + 1 < scene_spans.len() && rec.antenna_s >= scene_spans[span_idx].1 {
+                span_idx += 1;
+            }
+            let sc_now = if rec.antenna_s < 0.0 {
+                scene_spans[0].2
+            } else {
+                scene_spans[span_idx].2
+            };
+            match scene_times.last_mut() {
+                Some(last) if last.2 == sc_now => last.1 = rec.t,
+                _ => scene_times.push((rec.t, rec.t, sc_now)),
+            }
+            if (i - settle_steps).is_multiple_of(steps_per_gnss) {
+                let scene = route.scene(rec.antenna_s);
+                if let Some(fix) = receiver.epoch(
+                    rec.t,
+                    scene,
+                    rec.antenna_ned,
+                    rec.antenna_vel_ned,
+                    &frame,
+                    sc.gnss.velocity,
+                ) {
+                    gnss_w.push(&fix)?;
+                    gnss_fixes += 1;
+                }
+            }
+        }
+        // Output chunk ready once the physics is OVERLAP_STEPS past its last interval.
+        let last_k = ((done_out + chunk_out).min(n_out)) as f64;
+        let need_step = settle_steps + (last_k as usize) * steps_per_out + OVERLAP_STEPS;
+        if i == need_step || (i + 1 == total_steps && done_out < n_out) {
+            let k_end = last_k as usize;
+            let splines: Vec<SplineTrajectory> = buf
+                .iter_mut()
+                .map(|b| SplineTrajectory::from_local(frame, b.make_contiguous()))
+                .collect::<Result<_, _>>()?;
+            if done_out == 0 {
+                truth.push(&truth_sample(&splines[1], 0.0)?)?;
+            }
+            for k in done_out + 1..=k_end {
+                let (t0, t1) = ((k - 1) as f64 * dt_out, k as f64 * dt_out);
+                let (dth, dv) = integrate_rates(&splines[1], t0, t1, quad)?;
+                let ideal_inc = IncrementSample {
+                    t: t1,
+                    dt: t1 - t0,
+                    dtheta: dth,
+                    dvel: dv,
+                };
+                push(&mut ideal, &ideal_inc)?;
+                truth.push(&truth_sample(&splines[1], t1)?)?;
+                for (j, ch) in chains.iter_mut().enumerate() {
+                    let off = ch.spec.time_offset_s;
+                    let (dth, dv) = if off == 0.0 && j == 1 {
+                        (dth, dv)
+                    } else {
+                        integrate_rates(&splines[j], t0 + off, t1 + off, quad)?
+                    };
+                    let dtt = t1 - t0;
+                    let (g, a) = ch.model.apply((dth / dtt).into(), (dv / dtt).into());
+                    push(
+                        &mut ch.writer,
+                        &IncrementSample {
+                            t: t1,
+                            dt: dtt,
+                            dtheta: Vector3::from(g) * dtt,
+                            dvel: Vector3::from(a) * dtt,
+                        },
+                    )?;
+                }
+            }
+            done_out = k_end;
+            progress(done_out as f64 * dt_out);
+            // Keep only the overlap before the next chunk's first interval.
+            let keep_from =
+                t_of(settle_steps + done_out * steps_per_out) - OVERLAP_STEPS as f64 / PHYSICS_HZ as f64;
+            for b in buf.iter_mut() {
+                while b.front().is_some_and(|s| s.t < keep_from - 1e-9) {
+                    b.pop_front();
+                }
+            }
+            if done_out >= n_out {
+                break;
+            }
+        }
+    }
+
+    write_atomic(&out.join(SCENARIO_FILE), sc.to_toml().as_bytes())?;
+    let names = [chains[0].profile_name.clone(), chains[1].profile_name.clone()];
+    for ch in chains {
+        ch.writer.finish()?;
+    }
+    ideal.finish()?;
+    truth.finish()?;
+    gnss_w.finish()?;
+    let meta = build_meta(sc, &names, &scene_times, duration);
+    Sequence::write_meta(out, &meta)?;
+    Ok(SequenceSummary {
+        dir: out.to_path_buf(),
+        imu_samples: n_out,
+        gnss_fixes,
+        scene_times,
+        duration_s: duration,
+    })
+}
+
+/// Writes `bytes` to a temporary file beside `path` and renames it into place.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
+    let tmp = path.with_extension(format!("partial-{}", std::process::id()));
+    let err = |source| SimError::File {
+        path: path.to_path_buf(),
+        source,
+    };
+    std::fs::write(&tmp, bytes).map_err(err)?;
+    std::fs::rename(&tmp, path).map_err(err)
+}
+
+fn truth_sample(tr: &SplineTrajectory, t: f64) -> Result<TruthSample, SimError> {
+    let p = tr.state(t)?;
+    let e = Euler::from_quat(&p.att);
+    Ok(TruthSample {
+        t,
+        lat: p.pos.lat,
+        lon: p.pos.lon,
+        h: p.pos.h,
+        vel_ned: p.vel_ned,
+        roll: e.roll,
+        pitch: e.pitch,
+        yaw: e.yaw,
+    })
+}
+
+fn build_meta(
+    sc: &Scenario,
+    names: &[String; 2],
+    scene_times: &[(f64, f64, Scene)],
+    duration: f64,
+) -> SequenceMeta {
+    let mut meta = SequenceMeta::new(
+        sc.name.clone(),
+        Generator::Program {
+            program: "vimu-sim".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+        },
+        sc.rate_hz,
+    );
+    meta.seed = Some(sc.seed);
+    let entry = |file: &str, role, spec: &SensorSpec, profile: &str, offset: f64| ImuEntry {
+        profile: Some(profile.to_string()),
+        mounting_rpy_deg: spec.mounting_rpy_deg,
+        lever_arm_m: spec.lever_arm_m,
+        time_offset_s: offset,
+        ..ImuEntry::new(file, role)
+    };
+    let (l, ln) = (sc.sensor(SensorRole::Lowcost), &names[0]);
+    let (r, rn) = (sc.sensor(SensorRole::Reference), &names[1]);
+    // A stamp t of a sensor with offset d covers true time t + d: meta's time_offset_s is
+    // what to add to the file's stamps.
+    meta.imu
+        .push(entry(LOWCOST_FILE, ImuRole::Lowcost, l, ln, l.time_offset_s));
+    meta.imu
+        .push(entry(REFERENCE_FILE, ImuRole::Reference, r, rn, r.time_offset_s));
+    let mut ideal = entry(IDEAL_FILE, ImuRole::Ideal, r, rn, 0.0);
+    ideal.profile = None;
+    meta.imu.push(ideal);
+    meta.gnss = Some(GnssEntry {
+        file: GNSS_FILE.into(),
+        antenna_lever_arm_m: sc.gnss.antenna_lever_arm_m,
+    });
+    meta.truth = Some(TruthEntry {
+        file: TRUTH_FILE.into(),
+        point: "reference_imu".into(),
+    });
+    let mut x = toml::Table::new();
+    x.insert("scenario".into(), sc.name.clone().into());
+    x.insert("scenario_file".into(), SCENARIO_FILE.into());
+    x.insert("duration_s".into(), duration.into());
+    x.insert("physics_rate_hz".into(), (PHYSICS_HZ as i64).into());
+    x.insert(
+        "frames".into(),
+        "IMU files in each sensor's own axes (FRD); truth: position, velocity (NED) and attitude \
+         (sensor axes to NED) of the reference IMU; imu_ideal: error-free reference IMU; MuJoCo world \
+         x north, y west, z up, mapped onto WGS84 by curvilinear offsets from the origin"
+            .into(),
+    );
+    x.insert(
+        "origin".into(),
+        toml::Value::try_from(sc.origin).expect("origin serializes"),
+    );
+    let spans: Vec<toml::Value> = scene_times
+        .iter()
+        .map(|(a, b, s)| {
+            let mut t = toml::Table::new();
+            t.insert("t_start_s".into(), (*a).into());
+            t.insert("t_end_s".into(), (*b).into());
+            t.insert("scene".into(), s.name().into());
+            t.into()
+        })
+        .collect();
+    x.insert("scene_spans".into(), spans.into());
+    let seeds: toml::Table = [
+        ("road_common", STREAM_ROAD_COMMON),
+        ("road_left", STREAM_ROAD_LEFT),
+        ("road_right", STREAM_ROAD_RIGHT),
+        ("engine", STREAM_ENGINE),
+        ("lowcost", STREAM_LOWCOST),
+        ("reference", STREAM_REFERENCE),
+        ("gnss", STREAM_GNSS),
+    ]
+    .into_iter()
+    .map(|(k, s)| {
+        (
+            k.to_string(),
+            toml::Value::String(format!("{:#018x}", derive_seed(sc.seed, s))),
+        )
+    })
+    .collect();
+    x.insert("stream_seeds".into(), seeds.into());
+    meta.extra = x;
+    meta
+}

@@ -1,0 +1,179 @@
+//! End-to-end tests of one simulated sequence against independent truths: the inertial
+//! core's mechanization (round trip), the sequence reader (valid folders), MuJoCo's own flat
+//! world accelerometer, and byte comparison (determinism).
+
+mod common;
+use common::*;
+
+use vimu_core::{Euler, Geodetic, IncrementSample, Mechanizer, NavState, earth::geodetic_to_ecef};
+use vimu_io::{ImuRole, Sequence, TruthSample};
+
+/// A drive with a static start, a climb, turns both ways and a stop.
+const ROUTE: &str = r#"
+[[route]]
+kind = "static"
+duration_s = 10.0
+[[route]]
+kind = "straight"
+length_m = 250.0
+speed_kmh = 50.0
+grade_pct = 4.0
+[[route]]
+kind = "turn"
+angle_deg = 90.0
+radius_m = 25.0
+speed_kmh = 25.0
+scene = "urban"
+[[route]]
+kind = "straight"
+length_m = 150.0
+speed_kmh = 40.0
+scene = "urban"
+[[route]]
+kind = "stop"
+duration_s = 5.0
+[[route]]
+kind = "turn"
+angle_deg = -60.0
+radius_m = 40.0
+speed_kmh = 30.0
+scene = "trees"
+[[route]]
+kind = "straight"
+length_m = 1500.0
+speed_kmh = 60.0
+grade_pct = -2.0
+scene = "open_sky"
+"#;
+
+fn nav(t: &TruthSample) -> NavState {
+    NavState {
+        t: t.t,
+        pos: Geodetic::new(t.lat, t.lon, t.h),
+        vel_ned: t.vel_ned,
+        att: Euler::new(t.roll, t.pitch, t.yaw).to_quat(),
+    }
+}
+
+/// Pure mechanization of the ideal IMU from the first truth sample; largest position (m),
+/// velocity (m/s) and attitude (deg) errors against truth.
+fn round_trip(seq: &Sequence) -> (f64, f64, f64) {
+    let ideal = seq.read_imu(ImuRole::Ideal).unwrap().unwrap();
+    let incs: Vec<IncrementSample> = ideal.to_increments(0.005).unwrap();
+    let truth = seq.read_truth().unwrap().unwrap();
+    assert_eq!(truth.len(), incs.len() + 1);
+    let mut m = Mechanizer::new(nav(&truth[0]));
+    let (mut ep, mut ev, mut ea) = (0.0f64, 0.0f64, 0.0f64);
+    for (k, inc) in incs.iter().enumerate() {
+        let s = *m.update(inc).unwrap();
+        let tr = nav(&truth[k + 1]);
+        assert!((s.t - tr.t).abs() < 1e-9);
+        ep = ep.max((geodetic_to_ecef(&s.pos) - geodetic_to_ecef(&tr.pos)).norm());
+        ev = ev.max((s.vel_ned - tr.vel_ned).norm());
+        ea = ea.max(
+            vimu_core::attitude::attitude_error(&s.att, &tr.att)
+                .norm()
+                .to_degrees(),
+        );
+    }
+    (ep, ev, ea)
+}
+
+#[test]
+fn ideal_imu_mechanizes_back_to_truth_fast() {
+    // 120 s with a static start, climbs, turns and a stop; the 600 s version is ignored
+    // (debug-build time) and runs with --ignored.
+    let sc = car_scenario("roundtrip", 3, ROUTE);
+    let out = tmp("roundtrip");
+    vimu_sim::simulate_sequence(&sc, &ctx(), &out, 120.0, &mut |_| {}).unwrap();
+    let seq = Sequence::open(&out).unwrap();
+    let (ep, ev, ea) = round_trip(&seq);
+    eprintln!("round trip 120 s: {ep:.3e} m, {ev:.3e} m/s, {ea:.3e} deg");
+    assert!(ep < 0.05 && ev < 1e-3 && ea < 1e-4, "{ep} m {ev} m/s {ea} deg");
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+#[ignore = "600 s of simulation: about a minute in the test profile"]
+fn ideal_imu_mechanizes_back_to_truth_600_s() {
+    let sc = car_scenario("roundtrip600", 4, ROUTE);
+    let out = tmp("roundtrip600");
+    vimu_sim::simulate_sequence(&sc, &ctx(), &out, 600.0, &mut |_| {}).unwrap();
+    let (ep, ev, ea) = round_trip(&Sequence::open(&out).unwrap());
+    eprintln!("round trip 600 s: {ep:.3e} m, {ev:.3e} m/s, {ea:.3e} deg");
+    assert!(ep < 0.05 && ev < 1e-3 && ea < 1e-4, "{ep} m {ev} m/s {ea} deg");
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn same_seed_gives_byte_identical_folders_and_other_seeds_differ() {
+    let sc = car_scenario("det", 42, ROUTE);
+    let (a, b) = (tmp("det-a"), tmp("det-b"));
+    for d in [&a, &b] {
+        vimu_sim::simulate_sequence(&sc, &ctx(), d, 25.0, &mut |_| {}).unwrap();
+    }
+    let mut names: Vec<_> = std::fs::read_dir(&a)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    names.sort();
+    assert_eq!(names.len(), 7, "{names:?}");
+    for n in &names {
+        let (x, y) = (
+            std::fs::read(a.join(n)).unwrap(),
+            std::fs::read(b.join(n)).unwrap(),
+        );
+        assert!(x == y, "{n:?} differs between two runs with the same seed");
+    }
+    let c = tmp("det-c");
+    let other = vimu_sim::Scenario { seed: 43, ..sc };
+    vimu_sim::simulate_sequence(&other, &ctx(), &c, 25.0, &mut |_| {}).unwrap();
+    for f in ["imu_lowcost.csv", "imu_reference.csv", "gnss.csv"] {
+        assert_ne!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(c.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    for d in [a, b, c] {
+        std::fs::remove_dir_all(d).ok();
+    }
+}
+
+#[test]
+fn folder_is_a_valid_sequence_and_ideal_matches_mujoco_accelerometer() {
+    let sc = car_scenario("valid", 5, ROUTE);
+    let out = tmp("valid");
+    let sum = vimu_sim::simulate_sequence(&sc, &ctx(), &out, 30.0, &mut |_| {}).unwrap();
+    let seq = Sequence::open(&out).unwrap();
+    assert_eq!(seq.meta.rate_hz, 200.0);
+    assert_eq!(seq.meta.seed, Some(5));
+    for role in [ImuRole::Lowcost, ImuRole::Reference, ImuRole::Ideal] {
+        let s = seq.read_imu(role).unwrap().unwrap();
+        assert_eq!(s.len(), 6000, "{role:?}");
+    }
+    let low = seq.imu_entry(ImuRole::Lowcost).unwrap();
+    assert_eq!(low.profile.as_deref(), Some("hguide-i300"));
+    assert_eq!(low.lever_arm_m, [0.35, -0.22, -0.45]);
+    let g = seq.read_gnss().unwrap().unwrap();
+    assert_eq!(g.len(), sum.gnss_fixes);
+    assert!(g.len() >= 29, "{} fixes in open sky", g.len());
+    assert_eq!(seq.read_truth().unwrap().unwrap().len(), 6001);
+    // At rest the ideal reference IMU reads the Earth rate and normal gravity of the origin:
+    // |f| = γ(lat, h) and |ω| = Ω_ie, to the settling car's residual motion.
+    let ideal = seq.read_imu(ImuRole::Ideal).unwrap().unwrap().to_rates();
+    let n = 1000;
+    let mean = |f: &dyn Fn(&vimu_core::RateSample) -> nalgebra::Vector3<f64>| {
+        ideal[500..500 + n].iter().map(f).sum::<nalgebra::Vector3<f64>>() / n as f64
+    };
+    let (fa, wa) = (mean(&|s| s.accel), mean(&|s| s.gyro));
+    let truth0 = seq.read_truth().unwrap().unwrap()[0];
+    let gamma = vimu_core::earth::normal_gravity(truth0.lat, truth0.h);
+    assert!((fa.norm() - gamma).abs() < 2e-4, "{} vs {gamma}", fa.norm());
+    assert!(
+        (wa.norm() - vimu_core::earth::wgs84::OMEGA_IE).abs() < 2e-6,
+        "{}",
+        wa.norm()
+    );
+    std::fs::remove_dir_all(&out).ok();
+}

@@ -1,0 +1,131 @@
+//! `vimu simulate`: one scenario, or a whole suite, into vimu sequence folders.
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use vimu_sim::scenario::find_scenarios_root;
+use vimu_sim::{Scenario, Shard, SimContext, SuiteSpec, simulate_sequence};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Scenario file (TOML); writes one sequence folder, OUT itself.
+    #[arg(long, conflicts_with = "suite")]
+    scenario: Option<PathBuf>,
+    /// Suite name (a file scenarios/suites/<NAME>.toml) or path; writes OUT/<split>/<name>/.
+    #[arg(long)]
+    suite: Option<String>,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// Seed: replaces the scenario's or the suite's.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Seconds to simulate (single scenario): replaces the scenario's duration.
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Suite: shorten every sequence (durations, route lengths, stops) by this factor.
+    #[arg(long, default_value_t = 1.0)]
+    scale: f64,
+    /// Suite: this shard only, K/N (1-based); N jobs with K = 1..N write every sequence once.
+    #[arg(long)]
+    shard: Option<Shard>,
+    /// Suite: variants per entry, each with its own seed (routes, road, sensors, GNSS).
+    #[arg(long, default_value_t = 1)]
+    variants: usize,
+    /// Scenarios folder (holds profiles/, vehicles/, suites/); default: found from the
+    /// scenario file, else ./scenarios.
+    #[arg(long)]
+    scenarios_dir: Option<PathBuf>,
+}
+
+fn bar(total: f64, label: &str) -> ProgressBar {
+    let pb = ProgressBar::new(total.max(1.0).round() as u64);
+    pb.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} s simulated, {elapsed} (eta {eta})")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    pb.set_prefix(label.to_string());
+    pb
+}
+
+fn run_one(sc: &Scenario, ctx: &SimContext, out: &Path, duration: f64) -> Result<()> {
+    let pb = bar(duration, &sc.name);
+    let start = Instant::now();
+    let sum = simulate_sequence(sc, ctx, out, duration, &mut |t| pb.set_position(t.round() as u64))
+        .with_context(|| format!("simulating {} into {}", sc.name, out.display()))?;
+    pb.finish_and_clear();
+    let wall = start.elapsed().as_secs_f64();
+    eprintln!(
+        "{}: {:.0} s simulated in {:.1} s ({:.0}x real time), {} IMU samples, {} GNSS fixes -> {}",
+        sc.name,
+        sum.duration_s,
+        wall,
+        sum.duration_s / wall.max(1e-9),
+        sum.imu_samples,
+        sum.gnss_fixes,
+        sum.dir.display()
+    );
+    Ok(())
+}
+
+pub fn run(args: Args) -> Result<()> {
+    match (&args.scenario, &args.suite) {
+        (Some(file), None) => {
+            let mut sc = Scenario::load(file)?;
+            if let Some(s) = args.seed {
+                sc.seed = s;
+            }
+            let base = file.parent().unwrap_or(Path::new(".")).to_path_buf();
+            let root = match &args.scenarios_dir {
+                Some(d) => d.clone(),
+                None => find_scenarios_root(&base).unwrap_or_else(|| PathBuf::from("scenarios")),
+            };
+            let duration = vimu_sim::sequence::duration_of(&sc, args.duration);
+            let ctx = SimContext {
+                base,
+                scenarios_root: root,
+            };
+            run_one(&sc, &ctx, &args.out, duration)
+        }
+        (None, Some(name)) => {
+            if !(args.scale.is_finite() && args.scale > 0.0 && args.scale <= 1.0) {
+                bail!("--scale {} must be within (0, 1]", args.scale);
+            }
+            if args.duration.is_some() {
+                bail!("--duration applies to --scenario; use --scale with --suite");
+            }
+            let root = args
+                .scenarios_dir
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("scenarios"));
+            let path = if name.ends_with(".toml") {
+                PathBuf::from(name)
+            } else {
+                root.join("suites").join(format!("{name}.toml"))
+            };
+            let suite = SuiteSpec::load(&path)?;
+            let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+            let ctx = SimContext {
+                base,
+                scenarios_root: root,
+            };
+            let shard = args.shard.unwrap_or(Shard::all());
+            let jobs = suite.jobs(args.variants, args.scale, args.seed)?;
+            let mine: Vec<_> = jobs.into_iter().filter(|j| shard.takes(j.index)).collect();
+            eprintln!(
+                "suite {}: {} sequences in shard {}/{}",
+                suite.name,
+                mine.len(),
+                shard.index,
+                shard.count
+            );
+            for job in &mine {
+                run_one(&job.scenario, &ctx, &args.out.join(&job.rel_dir), job.duration_s)?;
+            }
+            Ok(())
+        }
+        _ => bail!("give either --scenario FILE or --suite NAME"),
+    }
+}
