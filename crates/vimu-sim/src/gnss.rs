@@ -100,6 +100,7 @@ pub struct Receiver {
     dwell_left: f64,
     last_fix_t: Option<f64>,
     no_fixed_until: f64,
+    last_scene: Option<Scene>,
     overrides: std::collections::BTreeMap<Scene, SceneQuality>,
 }
 
@@ -122,6 +123,7 @@ impl Receiver {
             dwell_left: 0.0,
             last_fix_t: None,
             no_fixed_until: f64::NEG_INFINITY,
+            last_scene: None,
             overrides,
         }
     }
@@ -158,6 +160,12 @@ impl Receiver {
             }
         }
         let q = self.quality(scene)?;
+        // A new scene redraws the solution state at once (a canyon does not wait for the
+        // open-sky dwell to end).
+        if self.last_scene != Some(scene) {
+            self.last_scene = Some(scene);
+            self.dwell_left = 0.0;
+        }
         if self.rng.random::<f64>() < q.dropout_prob {
             return None;
         }
@@ -211,5 +219,83 @@ impl Receiver {
             vel_ned: with_velocity.then_some(vel),
             std_vel: with_velocity.then_some(Vector3::new(vsd, vsd, 1.5 * vsd) * (k * f)),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use vimu_core::{Curvilinear, Geodetic};
+
+    #[test]
+    fn long_run_shares_dwell_and_error_levels_follow_the_scene() {
+        let q = SceneQuality {
+            share_fixed_float_single: [0.1, 0.6, 0.3],
+            dwell_s: 4.0,
+            dropout_prob: 0.05,
+            error_scale: 1.0,
+            reconverge_s: 0.0,
+        };
+        let mut rx = Receiver::new(1.0, 3, [(Scene::Urban, q)].into_iter().collect());
+        let frame = Curvilinear::new(Geodetic::from_degrees(30.0, 114.0, 10.0));
+        let n = 40_000;
+        let mut count = [0usize; 3];
+        let mut lost = 0;
+        let mut switches = 0;
+        let mut last = None;
+        let mut err2 = [0.0; 3];
+        for k in 0..n {
+            match rx.epoch(
+                k as f64,
+                Scene::Urban,
+                Vector3::zeros(),
+                Vector3::zeros(),
+                &frame,
+                false,
+            ) {
+                None => lost += 1,
+                Some(f) => {
+                    let i = STATUS.iter().position(|s| *s == f.status).unwrap();
+                    count[i] += 1;
+                    if last.is_some_and(|l| l != i) {
+                        switches += 1;
+                    }
+                    last = Some(i);
+                    let e = frame.from_geodetic(&Geodetic::new(f.lat, f.lon, f.h));
+                    err2[i] += e.x * e.x;
+                }
+            }
+        }
+        let got = n - lost;
+        eprintln!("{count:?} lost {lost} switches {switches}");
+        for i in 0..3 {
+            let share = count[i] as f64 / got as f64;
+            assert!(
+                (share - q.share_fixed_float_single[i]).abs() < 0.03,
+                "state {i}: {share}"
+            );
+            let rms = (err2[i] / count[i] as f64).sqrt();
+            let want = state_errors(i).0;
+            assert!((rms / want - 1.0).abs() < 0.15, "state {i}: rms {rms} vs {want}");
+        }
+        assert!((lost as f64 / n as f64 - 0.05).abs() < 0.01);
+        // A redraw at the first epoch past an exponential dwell of mean 4 s: every
+        // 1 / (1 - e^{-1/4}) = 4.52 epochs; 1 - Σ share² of redraws change the state.
+        let expect = got as f64 * (1.0 - (-0.25f64).exp()) * (1.0 - 0.01 - 0.36 - 0.09);
+        assert!(
+            (switches as f64 / expect - 1.0).abs() < 0.1,
+            "{switches} vs {expect}"
+        );
+        assert!(
+            rx.epoch(
+                0.0,
+                Scene::Tunnel,
+                Vector3::zeros(),
+                Vector3::zeros(),
+                &frame,
+                false
+            )
+            .is_none()
+        );
     }
 }
