@@ -1,0 +1,47 @@
+//! The paper's experiment end to end: from the files that `vimu simulate`, `train`,
+//! `generate`, `eval imu` and `nav` leave in a run folder, the tables (III and IV), the figures
+//! (3 to 6 and the Allan curves), the report page and the run manifest.
+
+pub mod figures;
+pub mod manifest;
+pub mod paper_numbers;
+pub mod report;
+pub mod tables;
+
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+pub enum PaperError {
+    #[error("{}: {msg}", path.display())]
+    Io { path: PathBuf, msg: String },
+    #[error("{0}")]
+    Format(String),
+    #[error(transparent)]
+    Figure(#[from] vimu_report::ReportError),
+    #[error(transparent)]
+    Nav(#[from] vimu_nav::NavError),
+    #[error(transparent)]
+    Data(#[from] vimu_io::Error),
+    #[error(transparent)]
+    Allan(#[from] vimu_allan::AllanError),
+}
+
+impl PaperError {
+    pub fn io(path: &Path, e: impl std::fmt::Display) -> Self {
+        PaperError::Io {
+            path: path.to_path_buf(),
+            msg: e.to_string(),
+        }
+    }
+}
+
+/// Writes through a temporary file beside `path` and a rename, so a reader (or an interrupt)
+/// never sees half a file under the final name.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), PaperError> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| PaperError::io(dir, e))?;
+    }
+    let tmp = path.with_extension("partial");
+    std::fs::write(&tmp, bytes).map_err(|e| PaperError::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| PaperError::io(path, e))
+}
