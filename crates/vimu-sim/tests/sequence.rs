@@ -175,5 +175,30 @@ fn folder_is_a_valid_sequence_and_ideal_matches_mujoco_accelerometer() {
         "{}",
         wa.norm()
     );
+    // Driving, the two IMUs differ by far more than their noise (vibration through different
+    // mounts, lever arms, mounting angles, bandwidths): per axis the RMS difference exceeds
+    // 10x (accel) and 2x (gyro) the i300's white-noise sigma at 200 Hz (VRW 0.03 m/s/sqrt(h):
+    // 7e-3 m/s^2; ARW 0.15 deg/sqrt(h): 6e-4 rad/s); the reference stays within noise of the
+    // ideal IMU.
+    let lo = seq.read_imu(ImuRole::Lowcost).unwrap().unwrap().to_rates();
+    let re = seq.read_imu(ImuRole::Reference).unwrap().unwrap().to_rates();
+    let rms = |a: &[vimu_core::RateSample],
+               b: &[vimu_core::RateSample],
+               f: &dyn Fn(&vimu_core::RateSample) -> f64| {
+        let d: Vec<f64> = a[3000..]
+            .iter()
+            .zip(&b[3000..])
+            .map(|(x, y)| (f(x) - f(y)).powi(2))
+            .collect();
+        (d.iter().sum::<f64>() / d.len() as f64).sqrt()
+    };
+    for i in 0..3 {
+        let da = rms(&lo, &re, &|s| s.accel[i]);
+        let dg = rms(&lo, &re, &|s| s.gyro[i]);
+        let dri = rms(&re, &ideal, &|s| s.accel[i]);
+        eprintln!("axis {i}: lowcost-reference {da:.3} m/s², {dg:.2e} rad/s; reference-ideal {dri:.4} m/s²");
+        assert!(da > 0.07 && dg > 1.2e-3, "axis {i}: {da} m/s², {dg} rad/s");
+        assert!(dri < 0.01, "axis {i}: reference-ideal {dri}");
+    }
     std::fs::remove_dir_all(&out).ok();
 }

@@ -27,13 +27,14 @@ pub fn scenario(text: &str) -> Scenario {
     Scenario::from_toml_str(text, Path::new("test.toml")).unwrap()
 }
 
-/// The suite's sensors and GNSS with a given route (TOML `[[route]]` tables).
+/// The suite's sensors and GNSS (scenarios/suites/smartpnt-like.toml) with a given route
+/// (TOML `[[route]]` tables).
 pub fn car_scenario(name: &str, seed: u64, route: &str) -> Scenario {
     car_scenario_with(name, seed, route, LOWCOST_MOUNT, "")
 }
 
 pub const LOWCOST_MOUNT: &str =
-    "{ freq_hz = [70.0, 40.0, 38.0], rot_freq_hz = [55.0, 60.0, 60.0], damping_ratio = 0.1, mass_kg = 0.15 }";
+    "{ freq_hz = [70.0, 34.0, 44.0], rot_freq_hz = [75.0, 52.0, 28.0], damping_ratio = 0.1, mass_kg = 0.15 }";
 
 pub fn car_scenario_with(name: &str, seed: u64, route: &str, mount: &str, extra: &str) -> Scenario {
     scenario(&format!(

@@ -1,0 +1,131 @@
+//! Simulates the SmartPNT-like test sequence (Data09) and reports the simulator's speed and
+//! the RMS difference per axis between the low-cost and the reference IMU, beside the
+//! paper's Table III raw column.
+//!
+//! `cargo run --release -p vimu-sim --example pair_diff -- [SCALE] [OUT]`
+//! (SCALE 1.0 = the full 1783 s; OUT default: a temporary folder, removed afterwards).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use vimu_core::RateSample;
+use vimu_io::{ImuRole, Sequence};
+use vimu_sim::{SimContext, SuiteSpec};
+
+fn rms(a: &[RateSample], b: &[RateSample], keep: &dyn Fn(usize) -> bool) -> ([f64; 3], [f64; 3]) {
+    let (mut g, mut f, mut n) = ([0.0; 3], [0.0; 3], 0.0);
+    for (k, (x, y)) in a.iter().zip(b).enumerate() {
+        if !keep(k) {
+            continue;
+        }
+        for i in 0..3 {
+            g[i] += (x.gyro[i] - y.gyro[i]).powi(2);
+            f[i] += (x.accel[i] - y.accel[i]).powi(2);
+        }
+        n += 1.0;
+    }
+    (g.map(|v| (v / n).sqrt()), f.map(|v| (v / n).sqrt()))
+}
+
+/// MuJoCo stepping and control alone (no splines, sensors or files), for the speed split.
+fn physics_only(sc: &vimu_sim::Scenario, root: &Path, seconds: f64) {
+    use vimu_sim::rig::Platform;
+    use vimu_sim::scenario::SensorRole;
+    let file = root.join("vehicles/car.xml");
+    let xml = vimu_sim::mjcf::complete(
+        &std::fs::read_to_string(&file).unwrap(),
+        &[
+            ("lowcost", sc.sensor(SensorRole::Lowcost)),
+            ("reference", sc.sensor(SensorRole::Reference)),
+        ],
+        sc.gnss.antenna_lever_arm_m,
+    )
+    .unwrap();
+    let h = sc.origin.heading_deg.to_radians();
+    let route = vimu_sim::route::Route::new(&sc.route, h);
+    let mut car =
+        vimu_sim::car::Car::new(&xml, &file, route, sc.road_class, sc.engine, h, [1, 2, 3, 4]).unwrap();
+    let steps = (seconds * 1000.0) as usize;
+    let start = Instant::now();
+    for _ in 0..steps {
+        car.step().unwrap();
+    }
+    let wall = start.elapsed().as_secs_f64();
+    println!(
+        "physics only: {steps} steps in {wall:.2} s = {:.0} steps/s = {:.1} simulated s per wall s",
+        steps as f64 / wall,
+        seconds / wall
+    );
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let scale: f64 = args
+        .get(1)
+        .map(|s| s.parse().expect("SCALE is a number"))
+        .unwrap_or(1.0);
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+    let suite = SuiteSpec::load(&root.join("suites/smartpnt-like.toml")).expect("suite");
+    let jobs = suite.jobs(1, scale, None).expect("jobs");
+    let job = jobs.iter().find(|j| j.rel_dir == "test/Data09").expect("Data09");
+    let (out, temp) = match args.get(2) {
+        Some(d) => (PathBuf::from(d), false),
+        None => (
+            std::env::temp_dir().join(format!("vimu-pair-diff-{}", std::process::id())),
+            true,
+        ),
+    };
+    let ctx = SimContext {
+        base: root.join("suites"),
+        scenarios_root: root.clone(),
+    };
+    if args.get(2).map(String::as_str) == Some("physics") {
+        physics_only(&job.scenario, &root, job.duration_s);
+        return;
+    }
+    let start = Instant::now();
+    vimu_sim::simulate_sequence(&job.scenario, &ctx, &out, job.duration_s, &mut |_| {}).expect("simulate");
+    let wall = start.elapsed().as_secs_f64();
+    println!(
+        "Data09 x {scale}: {:.0} s simulated in {wall:.1} s wall = {:.1} simulated s per wall s (MuJoCo 1 kHz car, 2 IMUs + ideal, GNSS, truth, CSV)",
+        job.duration_s,
+        job.duration_s / wall
+    );
+    let seq = Sequence::open(&out).expect("open");
+    let lo = seq.read_imu(ImuRole::Lowcost).unwrap().unwrap().to_rates();
+    let re = seq.read_imu(ImuRole::Reference).unwrap().unwrap().to_rates();
+    let id = seq.read_imu(ImuRole::Ideal).unwrap().unwrap().to_rates();
+    let truth = seq.read_truth().unwrap().unwrap();
+    let moving = |k: usize| truth[k + 1].vel_ned.norm() > 0.5;
+    let all = |_: usize| true;
+    let paper = ([0.1367, 0.2375, 0.2354], [0.2827, 1.1918, 1.2723]);
+    for (label, keep) in [
+        ("whole sequence", &all as &dyn Fn(usize) -> bool),
+        ("moving only", &moving),
+    ] {
+        let (g, f) = rms(&lo, &re, keep);
+        let (gi, fi) = rms(&re, &id, keep);
+        println!("{label}:");
+        for i in 0..3 {
+            println!(
+                "  accel {}: lowcost-reference {:.4} m/s^2 (paper I300 {:.4}); reference-ideal {:.4}",
+                ["x", "y", "z"][i],
+                f[i],
+                paper.1[i],
+                fi[i]
+            );
+        }
+        for i in 0..3 {
+            println!(
+                "  gyro {}: lowcost-reference {:.4} deg/s = {:.5} rad/s (paper I300 {:.4}, read as deg/s); reference-ideal {:.5} deg/s",
+                ["x", "y", "z"][i],
+                g[i].to_degrees(),
+                g[i],
+                paper.0[i],
+                gi[i].to_degrees()
+            );
+        }
+    }
+    if temp {
+        std::fs::remove_dir_all(&out).ok();
+    }
+}
