@@ -20,6 +20,8 @@ struct Cli {
 enum Command {
     /// Allan deviation, noise-term fit and sensor-profile export for a static recording.
     Allan(cmd::allan::Args),
+    /// Convert an IMU file between formats (vimu, text, kf-gins, imr, npy), validating it.
+    Convert(cmd::convert::Args),
     /// Smoke pipeline that touches every native piece: MuJoCo, libtorch, GTSAM.
     Demo(cmd::demo::Args),
     /// Simulate sequences (MuJoCo car or multirotor, paired IMUs, GNSS, truth) from a scenario or a suite.
@@ -30,6 +32,7 @@ fn main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
         Command::Allan(a) => cmd::allan::run(a),
+        Command::Convert(a) => cmd::convert::run(a),
         Command::Demo(a) => cmd::demo::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
     }

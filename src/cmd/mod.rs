@@ -1,3 +1,4 @@
 pub mod allan;
+pub mod convert;
 pub mod demo;
 pub mod simulate;
