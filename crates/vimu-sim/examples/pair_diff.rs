@@ -26,6 +26,16 @@ fn rms(a: &[RateSample], b: &[RateSample], keep: &dyn Fn(usize) -> bool) -> ([f6
     (g.map(|v| (v / n).sqrt()), f.map(|v| (v / n).sqrt()))
 }
 
+/// CPU time of this thread, s (`/proc/thread-self/schedstat`, first field in ns): on a
+/// shared machine wall time counts other processes' work too.
+fn thread_cpu_s() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next().and_then(|x| x.parse::<f64>().ok()))
+        .map(|ns| ns * 1e-9)
+        .unwrap_or(f64::NAN)
+}
+
 /// MuJoCo stepping and control alone (no splines, sensors or files), for the speed split.
 fn physics_only(sc: &vimu_sim::Scenario, root: &Path, seconds: f64) {
     use vimu_sim::rig::Platform;
@@ -45,14 +55,15 @@ fn physics_only(sc: &vimu_sim::Scenario, root: &Path, seconds: f64) {
     let mut car =
         vimu_sim::car::Car::new(&xml, &file, route, sc.road_class, sc.engine, h, [1, 2, 3, 4]).unwrap();
     let steps = (seconds * 1000.0) as usize;
-    let start = Instant::now();
+    let (start, cpu0) = (Instant::now(), thread_cpu_s());
     for _ in 0..steps {
         car.step().unwrap();
     }
-    let wall = start.elapsed().as_secs_f64();
+    let (wall, cpu) = (start.elapsed().as_secs_f64(), thread_cpu_s() - cpu0);
     println!(
-        "physics only: {steps} steps in {wall:.2} s = {:.0} steps/s = {:.1} simulated s per wall s",
-        steps as f64 / wall,
+        "physics only: {steps} steps in {wall:.2} s wall, {cpu:.2} s CPU = {:.0} steps per CPU s = {:.1} simulated s per CPU s ({:.1} per wall s)",
+        steps as f64 / cpu,
+        seconds / cpu,
         seconds / wall
     );
 }
@@ -82,12 +93,13 @@ fn main() {
         physics_only(&job.scenario, &root, job.duration_s);
         return;
     }
-    let start = Instant::now();
+    let (start, cpu0) = (Instant::now(), thread_cpu_s());
     vimu_sim::simulate_sequence(&job.scenario, &ctx, &out, job.duration_s, &mut |_| {}).expect("simulate");
-    let wall = start.elapsed().as_secs_f64();
+    let (wall, cpu) = (start.elapsed().as_secs_f64(), thread_cpu_s() - cpu0);
     println!(
-        "Data09 x {scale}: {:.0} s simulated in {wall:.1} s wall = {:.1} simulated s per wall s (MuJoCo 1 kHz car, 2 IMUs + ideal, GNSS, truth, CSV)",
+        "Data09 x {scale}: {:.0} s simulated in {wall:.1} s wall, {cpu:.1} s CPU = {:.1} simulated s per CPU s ({:.1} per wall s; MuJoCo 1 kHz car, 2 IMUs + ideal, GNSS, truth, CSV)",
         job.duration_s,
+        job.duration_s / cpu,
         job.duration_s / wall
     );
     let seq = Sequence::open(&out).expect("open");
