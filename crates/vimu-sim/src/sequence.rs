@@ -331,7 +331,12 @@ pub fn simulate_sequence(
         }
     }
 
-    write_atomic(&out.join(SCENARIO_FILE), sc.to_toml().as_bytes())?;
+    // With the duration actually simulated, so that this file alone remakes the folder.
+    let resolved = Scenario {
+        duration_s: Some(duration),
+        ..sc.clone()
+    };
+    write_atomic(&out.join(SCENARIO_FILE), resolved.to_toml().as_bytes())?;
     let names = [chains[0].profile_name.clone(), chains[1].profile_name.clone()];
     for ch in chains {
         ch.writer.finish()?;

@@ -125,6 +125,19 @@ fn same_seed_gives_byte_identical_folders_and_other_seeds_differ() {
         );
         assert!(x == y, "{n:?} differs between two runs with the same seed");
     }
+    // The scenario.toml written beside the data remakes the folder on its own.
+    let again = tmp("det-again");
+    let resolved = vimu_sim::Scenario::load(&a.join("scenario.toml")).unwrap();
+    let d = vimu_sim::sequence::duration_of(&resolved, None);
+    vimu_sim::simulate_sequence(&resolved, &ctx(), &again, d, &mut |_| {}).unwrap();
+    for n in &names {
+        let (x, y) = (
+            std::fs::read(a.join(n)).unwrap(),
+            std::fs::read(again.join(n)).unwrap(),
+        );
+        assert!(x == y, "{n:?} differs when remade from scenario.toml");
+    }
+    std::fs::remove_dir_all(&again).ok();
     let c = tmp("det-c");
     let other = vimu_sim::Scenario { seed: 43, ..sc };
     vimu_sim::simulate_sequence(&other, &ctx(), &c, 25.0, &mut |_| {}).unwrap();
