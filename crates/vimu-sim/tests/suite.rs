@@ -47,8 +47,14 @@ fn shards_give_disjoint_different_sequences() {
     let s = suite();
     let jobs = s.jobs(3, 0.01, Some(77)).unwrap();
     assert_eq!(jobs.len(), 27);
-    let a: Vec<_> = jobs.iter().filter(|j| Shard { index: 1, count: 2 }.takes(j.index)).collect();
-    let b: Vec<_> = jobs.iter().filter(|j| Shard { index: 2, count: 2 }.takes(j.index)).collect();
+    let a: Vec<_> = jobs
+        .iter()
+        .filter(|j| Shard { index: 1, count: 2 }.takes(j.index))
+        .collect();
+    let b: Vec<_> = jobs
+        .iter()
+        .filter(|j| Shard { index: 2, count: 2 }.takes(j.index))
+        .collect();
     assert_eq!(a.len() + b.len(), 27);
     for x in &a {
         for y in &b {
@@ -62,13 +68,27 @@ fn shards_give_disjoint_different_sequences() {
         vimu_sim::simulate_sequence(&j.scenario, &ctx(), d, 4.0, &mut |_| {}).unwrap();
     }
     for f in ["imu_lowcost.csv", "imu_reference.csv", "gnss.csv"] {
-        assert_ne!(std::fs::read(da.join(f)).unwrap(), std::fs::read(db.join(f)).unwrap(), "{f}");
+        assert_ne!(
+            std::fs::read(da.join(f)).unwrap(),
+            std::fs::read(db.join(f)).unwrap(),
+            "{f}"
+        );
     }
     // The same job again is byte-identical.
     let dc = tmp("shard-c");
     vimu_sim::simulate_sequence(&a[0].scenario, &ctx(), &dc, 4.0, &mut |_| {}).unwrap();
-    for f in ["imu_lowcost.csv", "imu_ideal.csv", "gnss.csv", "truth.csv", "meta.toml"] {
-        assert_eq!(std::fs::read(da.join(f)).unwrap(), std::fs::read(dc.join(f)).unwrap(), "{f}");
+    for f in [
+        "imu_lowcost.csv",
+        "imu_ideal.csv",
+        "gnss.csv",
+        "truth.csv",
+        "meta.toml",
+    ] {
+        assert_eq!(
+            std::fs::read(da.join(f)).unwrap(),
+            std::fs::read(dc.join(f)).unwrap(),
+            "{f}"
+        );
     }
     for d in [da, db, dc] {
         std::fs::remove_dir_all(d).ok();
@@ -87,6 +107,11 @@ fn scaled_test_sequence_is_a_valid_folder() {
     let n = (job.duration_s * 200.0).round() as usize;
     let low = seq.read_imu(vimu_io::ImuRole::Lowcost).unwrap().unwrap();
     assert_eq!(low.len(), n);
-    assert_eq!(vimu_io::sequence::list_sequences(root.join("test")).unwrap().len(), 1);
+    assert_eq!(
+        vimu_io::sequence::list_sequences(root.join("test"))
+            .unwrap()
+            .len(),
+        1
+    );
     std::fs::remove_dir_all(root).ok();
 }
