@@ -71,7 +71,7 @@ fn static_segment_white_noise_and_curve_match_the_profiles() {
 }
 
 #[test]
-#[ignore = "2 h of parked car through the full pipeline: run with --ignored (release: ~2 min)"]
+#[ignore = "2 h of parked car through the full pipeline: run with --release --ignored (~5 min CPU)"]
 fn static_segment_recovers_bias_instability_and_random_walk() {
     let (chans, profiles) = static_channels(7200.0, 22);
     let (ch, p) = (&chans[0], &profiles[0]);
