@@ -26,6 +26,8 @@ enum Command {
     Demo(cmd::demo::Args),
     /// Simulate sequences (MuJoCo car or multirotor, paired IMUs, GNSS, truth) from a scenario or a suite.
     Simulate(cmd::simulate::Args),
+    /// GNSS/INS navigation (EKF, RTS, GTSAM smoother) of a sequence or a recording.
+    Nav(cmd::nav::Args),
 }
 
 fn main() -> Result<()> {
@@ -35,5 +37,6 @@ fn main() -> Result<()> {
         Command::Convert(a) => cmd::convert::run(a),
         Command::Demo(a) => cmd::demo::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
+        Command::Nav(a) => cmd::nav::run(a),
     }
 }

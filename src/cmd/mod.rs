@@ -1,4 +1,5 @@
 pub mod allan;
 pub mod convert;
 pub mod demo;
+pub mod nav;
 pub mod simulate;

@@ -320,7 +320,7 @@ pub fn run_ekf(
     }
     let m = &cfg.model;
     let mut state = init.state;
-    let mut errs = ImuErrors::default();
+    let mut errs = init.imu_errors;
     let mut p = initial_covariance(init, m);
     let mut prev = if start > 0 {
         errs.compensate(&imu[start - 1])

@@ -21,6 +21,7 @@ use vimu_core::{Euler, Geodetic, IncrementSample, NavState};
 use vimu_io::GnssFix;
 
 use crate::NavError;
+use crate::ekf::ImuErrors;
 
 /// Input checks and repairs.
 #[derive(Clone, Debug, PartialEq)]
@@ -49,13 +50,13 @@ pub struct Prepared {
 }
 
 /// The rotation from the IMU's axes to the vehicle body frame for a chain of roll-pitch-yaw
-/// rotations, applied in order (the first names the coarse orientation, the next a fine
-/// correction on top of it): `C_imu^veh = C(first) C(second) ...`, each `C` the ZYX DCM of its
-/// angles, so that the chain reads as successive rotations of the vehicle frame into the
-/// IMU's frame.
+/// rotations applied to IMU vectors in order: the first (the coarse orientation) takes IMU
+/// axes to an intermediate frame, the next (a fine correction) takes that into the vehicle
+/// frame: `C_imu^veh = C(last) ... C(first)`, each `C` the ZYX DCM of its angles. (On the
+/// RTKLIB car drive this order leaves 1.3 deg of mean side slip; the other order 9.3 deg.)
 pub fn mounting_dcm(chain_rpy_deg: &[[f64; 3]]) -> Matrix3<f64> {
     chain_rpy_deg.iter().fold(Matrix3::identity(), |acc, r| {
-        acc * Euler::from_degrees(r[0], r[1], r[2]).to_dcm()
+        Euler::from_degrees(r[0], r[1], r[2]).to_dcm() * acc
     })
 }
 
@@ -229,6 +230,9 @@ pub struct InitialState {
     pub std_vel: Vector3<f64>,
     /// Attitude error angles about N, E, D, rad.
     pub std_att: Vector3<f64>,
+    /// Initial IMU error estimates (a gyro bias from a static start, say); their uncertainty
+    /// is the error model's.
+    pub imu_errors: ImuErrors,
 }
 
 /// Moving-start alignment: at the first GNSS fix with at least `min_speed` m/s of horizontal
@@ -273,6 +277,22 @@ pub fn align_moving(
     let pos = from_ned_offset(&ant, &(-(att * lever_arm)))
         .map_err(|e| NavError::Input(format!("alignment position: {e}")))?;
     let std_vel = fix.std_vel.unwrap_or(Vector3::repeat(0.1)).map(|s| s.max(0.05));
+    // A static start (every fix slower than 0.2 m/s) gives the gyro bias: MEMS gyros of this
+    // class carry hundreds of deg/h that the moving start alone would take minutes to learn.
+    let mut imu_errors = ImuErrors::default();
+    let moving = (0..k)
+        .find(|&i| vel_at(i).is_some_and(|v| v.norm() >= 0.2))
+        .unwrap_or(k);
+    let t_static_end = gnss[moving].t - 1.0;
+    let st: Vec<&IncrementSample> = imu.iter().take_while(|s| s.t <= t_static_end).collect();
+    let static_span = st.last().map_or(0.0, |s| s.t) - imu[0].t;
+    if moving > 0 && static_span >= 5.0 {
+        let (dth, dt) = st
+            .iter()
+            .fold((Vector3::zeros(), 0.0), |(v, t), s| (v + s.dtheta, t + s.dt));
+        let w_ie_body = att.inverse() * vimu_core::earth::earth_rate_ned(pos.lat);
+        imu_errors.gyro_bias = dth / dt - w_ie_body;
+    }
     Ok(InitialState {
         state: NavState {
             t: fix.t,
@@ -283,6 +303,7 @@ pub fn align_moving(
         std_pos: fix.std_ned.map(|s| s.max(0.05)),
         std_vel,
         std_att: Vector3::new(1f64.to_radians(), 1f64.to_radians(), 3f64.to_radians()),
+        imu_errors,
     })
 }
 
@@ -377,7 +398,7 @@ mod tests {
         let d = c - Matrix3::from_diagonal(&Vector3::new(-1.0, 1.0, -1.0));
         assert!(d.norm() < 1e-12);
         let c2 = mounting_dcm(&[[180.0, 0.0, 180.0], [0.0, -6.79, 5.35]]);
-        let want = c * Euler::from_degrees(0.0, -6.79, 5.35).to_dcm();
+        let want = Euler::from_degrees(0.0, -6.79, 5.35).to_dcm() * c;
         assert!((c2 - want).norm() < 1e-15);
     }
 }

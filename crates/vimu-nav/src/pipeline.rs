@@ -384,6 +384,7 @@ fn truth_initial(s: &Scenario) -> Result<InitialState, NavError> {
         std_pos: Vector3::repeat(0.05),
         std_vel: Vector3::repeat(0.05),
         std_att: Vector3::new(0.05, 0.05, 0.2).map(f64::to_radians),
+        imu_errors: Default::default(),
     })
 }
 
@@ -450,7 +451,7 @@ pub fn write_outputs(
     out: &Path,
     s: &Scenario,
     r: &RunResult,
-    manifest: serde_json::Value,
+    manifest: &[(&str, String)],
 ) -> Result<(), NavError> {
     std::fs::create_dir_all(out).map_err(|e| NavError::Io {
         path: out.to_path_buf(),
@@ -505,7 +506,10 @@ pub fn write_outputs(
         &out.join("trajectory.svg"),
         &line_chart("Trajectory", "east (m)", "north (m)", &traj, true),
     )?;
-    let mut m = manifest;
+    let mut m = serde_json::json!({});
+    for (k, v) in manifest {
+        m[*k] = serde_json::json!(v);
+    }
     m["repairs"] = serde_json::json!(s.repairs);
     m["seconds"] = serde_json::json!(r.seconds);
     m["gnss_updates"] = serde_json::json!(r.gnss_used);

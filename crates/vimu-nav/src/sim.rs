@@ -21,7 +21,7 @@ use crate::NavError;
 /// What to simulate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimConfig {
-    /// Length of the drive, s (at most 600: the analytic test drive's span).
+    /// Length of the drive, s (the 600 s analytic test drive, continued periodically).
     pub duration_s: f64,
     pub imu_rate_hz: f64,
     pub gnss_rate_hz: f64,
@@ -61,10 +61,13 @@ fn err(e: impl std::fmt::Display) -> NavError {
 
 /// The analytic test drive (vimu-core), sampled as `cfg` says.
 pub fn simulate_drive(cfg: &SimConfig) -> Result<SimData, NavError> {
-    let tr = AnalyticTrajectory::test_drive();
-    if !(cfg.duration_s > 0.0 && cfg.duration_s <= tr.end_time() - tr.start_time()) {
-        return Err(err(format!("duration {} s outside (0, 600]", cfg.duration_s)));
+    let mut tr = AnalyticTrajectory::test_drive();
+    // Every component of the test drive is periodic in 300 s, so it extends to any length
+    // (benchmarks run an hour of it).
+    if !(cfg.duration_s.is_finite() && cfg.duration_s > 0.0) {
+        return Err(err(format!("duration {} s is not positive", cfg.duration_s)));
     }
+    tr.end = tr.start + cfg.duration_s;
     let dt = 1.0 / cfg.imu_rate_hz;
     let n = (cfg.duration_s * cfg.imu_rate_hz).round() as usize;
     let times = uniform_times(tr.start_time(), dt, n).map_err(err)?;
@@ -175,6 +178,7 @@ pub fn perturbed_initial(
         std_pos,
         std_vel,
         std_att,
+        imu_errors: Default::default(),
     })
 }
 
@@ -189,4 +193,16 @@ pub fn nav_error(est: &NavState, truth: &NavState) -> nalgebra::SVector<f64, 9> 
     e.fixed_rows_mut::<3>(3).copy_from(&dv);
     e.fixed_rows_mut::<3>(6).copy_from(&phi);
     e
+}
+
+/// The given initial state (KF-GINS style) at a true state, with the small uncertainty the
+/// tests and benchmarks state: 5 cm, 0.05 m/s, 0.05/0.05/0.2 deg.
+pub fn given_initial(truth: &NavState) -> crate::InitialState {
+    crate::InitialState {
+        state: *truth,
+        std_pos: Vector3::repeat(0.05),
+        std_vel: Vector3::repeat(0.05),
+        std_att: Vector3::new(0.05, 0.05, 0.2).map(f64::to_radians),
+        imu_errors: Default::default(),
+    }
 }

@@ -256,8 +256,8 @@ pub fn run_smoother(
             pos: p,
             vel: v,
             att: q,
-            gyro_bias: Vector3::zeros(),
-            accel_bias: Vector3::zeros(),
+            gyro_bias: init.imu_errors.gyro_bias,
+            accel_bias: init.imu_errors.accel_bias,
         });
     }
     let m = &cfg.model;
@@ -278,8 +278,8 @@ pub fn run_smoother(
             pos: p0,
             vel: v0,
             att: q0,
-            gyro_bias: Vector3::zeros(),
-            accel_bias: Vector3::zeros(),
+            gyro_bias: init.imu_errors.gyro_bias,
+            accel_bias: init.imu_errors.accel_bias,
         },
         prior: PriorSigmas {
             pos: max3(&init.std_pos, 1e-3),

@@ -22,13 +22,7 @@ fn sim(duration_s: f64) -> (SimConfig, SimData) {
 }
 
 fn init(d: &SimData) -> InitialState {
-    // Given initial state (KF-GINS style) at the truth, with a small stated uncertainty.
-    InitialState {
-        state: d.states[0],
-        std_pos: Vector3::repeat(0.05),
-        std_vel: Vector3::repeat(0.05),
-        std_att: Vector3::new(0.05, 0.05, 0.2).map(f64::to_radians),
-    }
+    vimu_nav::sim::given_initial(&d.states[0])
 }
 
 fn model(stem: &str) -> ImuStochastic {

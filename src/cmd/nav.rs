@@ -1,0 +1,203 @@
+//! `vimu nav`: GNSS/INS navigation of a sequence folder or a recording; `vimu eval nav`:
+//! solutions against a truth in the layout of the paper's Table IV.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use vimu_io::ImuRole;
+use vimu_nav::pipeline::{
+    ImuChoice, InitMode, RecordingConfig, RunSpec, Solver, eval_solutions, load_profile, load_truth,
+    scenario_from_files, scenario_from_sequence, write_outputs,
+};
+use vimu_nav::{EarthHandling, ImuStochastic, InputConfig, SolveMode, read_solution};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Sequence folder (meta.toml, IMU, gnss.csv, truth.csv).
+    #[arg(long, conflicts_with = "config")]
+    sequence: Option<PathBuf>,
+    /// With --sequence: lowcost, reference, ideal, virtual, or an IMU file standing in for the
+    /// low-cost IMU. With --config: the IMU file.
+    #[arg(long)]
+    imu: String,
+    /// GNSS file of a recording (with --config).
+    #[arg(long, requires = "config")]
+    gnss: Option<PathBuf>,
+    /// TOML file with the recording's formats, mounting, lever arms and time offset.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// ins, ekf, ekf-rts (forward-backward) or smoother (GTSAM).
+    #[arg(long, default_value = "ekf")]
+    solver: String,
+    /// Stochastic IMU model: lowcost, reference, a profile name in scenarios/profiles, a
+    /// profile file, or `config` (the noise in --config). Default: lowcost, or the config's.
+    #[arg(long)]
+    error_model: Option<String>,
+    #[arg(long)]
+    out: PathBuf,
+    /// Withhold GNSS for --outage-length s at the end of every --outage-every s.
+    #[arg(long, requires = "outage_length")]
+    outage_every: Option<f64>,
+    #[arg(long, requires = "outage_every")]
+    outage_length: Option<f64>,
+    /// truth (the sequence's truth at the start) or gnss (moving start from GNSS velocity).
+    /// Default: truth where there is truth.
+    #[arg(long)]
+    init: Option<String>,
+    /// Also use GNSS velocities (EKF).
+    #[arg(long)]
+    gnss_velocity: bool,
+    /// GTSAM solver: batch (Levenberg-Marquardt) or isam2.
+    #[arg(long, default_value = "batch")]
+    smoother_mode: String,
+    /// How GTSAM meets the rotating Earth: compensated or coriolis.
+    #[arg(long, default_value = "compensated")]
+    earth: String,
+    /// Deviation (m) for GNSS fixes that report none; without it such fixes are an error.
+    #[arg(long)]
+    default_gnss_std: Option<f64>,
+    /// Longest IMU gap accepted, s.
+    #[arg(long, default_value_t = 0.1)]
+    max_imu_gap: f64,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let input = InputConfig {
+        max_imu_gap_s: a.max_imu_gap,
+        default_gnss_std_m: a.default_gnss_std,
+    };
+    let scn = match (&a.sequence, &a.config) {
+        (Some(dir), None) => {
+            let choice = match a.imu.as_str() {
+                "lowcost" => ImuChoice::Role(ImuRole::Lowcost),
+                "reference" => ImuChoice::Role(ImuRole::Reference),
+                "ideal" => ImuChoice::Role(ImuRole::Ideal),
+                "virtual" => ImuChoice::Role(ImuRole::Virtual),
+                f => ImuChoice::File(PathBuf::from(f)),
+            };
+            scenario_from_sequence(dir, &choice, &input)
+                .with_context(|| format!("loading {}", dir.display()))?
+        }
+        (None, Some(cfg)) => {
+            let gnss = a.gnss.as_ref().context("--config needs --gnss FILE")?;
+            let rc = RecordingConfig::load(cfg)?;
+            scenario_from_files(&PathBuf::from(&a.imu), gnss, &rc, &input)
+                .with_context(|| format!("loading {} and {}", a.imu, gnss.display()))?
+        }
+        _ => bail!("give either --sequence DIR or --config FILE (with --imu FILE --gnss FILE)"),
+    };
+    for r in &scn.repairs {
+        eprintln!("repaired: {r}");
+    }
+    let solver = match a.solver.as_str() {
+        "ins" => Solver::Ins,
+        "ekf" => Solver::Ekf,
+        "ekf-rts" | "rts" => Solver::EkfRts,
+        "smoother" | "gtsam" => Solver::Smoother,
+        s => bail!("--solver {s:?}: use ins, ekf, ekf-rts or smoother"),
+    };
+    let model_name = a.error_model.clone().unwrap_or_else(|| {
+        if scn.model.is_some() {
+            "config".into()
+        } else {
+            "lowcost".into()
+        }
+    });
+    let model: ImuStochastic = if model_name == "config" {
+        scn.model
+            .context("--error-model config: the --config file has no [noise] table")?
+    } else {
+        ImuStochastic::from_profile(&load_profile(&model_name)?)
+    };
+    let init = match a.init.as_deref() {
+        Some("truth") => InitMode::Truth,
+        Some("gnss") => InitMode::Gnss,
+        None if scn.truth.is_some() => InitMode::Truth,
+        None => InitMode::Gnss,
+        Some(s) => bail!("--init {s:?}: use truth or gnss"),
+    };
+    let spec = RunSpec {
+        solver,
+        model,
+        init,
+        outage: a.outage_every.zip(a.outage_length),
+        use_gnss_velocity: a.gnss_velocity,
+        smoother_mode: match a.smoother_mode.as_str() {
+            "batch" => SolveMode::Batch,
+            "isam2" => SolveMode::Incremental,
+            s => bail!("--smoother-mode {s:?}: use batch or isam2"),
+        },
+        earth: match a.earth.as_str() {
+            "compensated" => EarthHandling::Compensated,
+            "coriolis" => EarthHandling::Coriolis,
+            s => bail!("--earth {s:?}: use compensated or coriolis"),
+        },
+    };
+    let r = vimu_nav::pipeline::run(&scn, &spec)?;
+    let manifest = [
+        ("command", std::env::args().collect::<Vec<_>>().join(" ")),
+        ("solver", a.solver.clone()),
+        ("error_model", model_name.clone()),
+        ("init", format!("{init:?}")),
+        ("outage", format!("{:?}", spec.outage)),
+        ("version", env!("CARGO_PKG_VERSION").to_string()),
+    ];
+    write_outputs(&a.out, &scn, &r, &manifest)?;
+    println!(
+        "{} solution samples, {} GNSS updates, {:.1} s",
+        r.solution.len(),
+        r.gnss_used,
+        r.seconds
+    );
+    if let Some(s) = &r.stats {
+        println!(
+            "RMS E {:.3} N {:.3} U {:.3} m, yaw {:.3} pitch {:.3} roll {:.3} deg",
+            s.rms[0], s.rms[1], s.rms[2], s.rms[3], s.rms[4], s.rms[5]
+        );
+    }
+    if !r.outage_errors.is_empty() {
+        let mut e: Vec<f64> = r.outage_errors.iter().map(|x| x.2).collect();
+        e.sort_by(f64::total_cmp);
+        println!(
+            "{} outages: horizontal error at the end median {:.3} m, max {:.3} m",
+            e.len(),
+            vimu_nav::metrics::percentile(&e, 0.5),
+            e[e.len() - 1]
+        );
+    }
+    println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+/// `vimu eval nav`.
+#[derive(clap::Args)]
+pub struct EvalArgs {
+    /// Truth: a sequence folder, a truth.csv, or a solution.csv used as reference.
+    #[arg(long)]
+    truth: PathBuf,
+    /// NAME=solution.csv, repeated; the first is the baseline of the improvements.
+    #[arg(long = "solution", required = true)]
+    solutions: Vec<String>,
+    /// Skip truth before this time (s, truth time scale).
+    #[arg(long, default_value_t = f64::NEG_INFINITY, allow_negative_numbers = true)]
+    from: f64,
+    /// Output folder: table.md, table.json, error and CDF plots.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn run_eval(a: EvalArgs) -> Result<()> {
+    let truth = load_truth(&a.truth).with_context(|| format!("reading truth {}", a.truth.display()))?;
+    let mut sols = Vec::new();
+    for s in &a.solutions {
+        let (name, path) = s
+            .split_once('=')
+            .with_context(|| format!("--solution {s:?}: write NAME=PATH"))?;
+        let sol = read_solution(&PathBuf::from(path)).with_context(|| format!("reading {path}"))?;
+        sols.push((name.to_string(), sol));
+    }
+    let table = eval_solutions(&truth, &sols, a.from, &a.out)?;
+    println!("{}", table.markdown());
+    println!("wrote {}", a.out.display());
+    Ok(())
+}

@@ -1,0 +1,155 @@
+//! End-to-end tests of `vimu nav` and `vimu eval nav` on a small simulated sequence folder.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use nalgebra::Vector3;
+use vimu_core::ImuSeries;
+use vimu_io::sequence::{Generator, GnssEntry, TruthEntry};
+use vimu_io::{ImuEntry, ImuRole, Sequence, SequenceMeta, write_gnss, write_imu, write_truth};
+use vimu_nav::sim::{SimConfig, corrupt, repo_profile, simulate_drive};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("vimu-nav-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A 60 s sequence: ideal and low-cost IMU at the vehicle reference point, GNSS, truth.
+fn sequence(dir: &Path, gnss_shift_s: f64) {
+    let cfg = SimConfig {
+        duration_s: 60.0,
+        imu_rate_hz: 100.0,
+        lever_arm: Vector3::new(0.3, 0.0, -1.0),
+        ..SimConfig::default()
+    };
+    let d = simulate_drive(&cfg).unwrap();
+    let lo = corrupt(&d.ideal, &repo_profile("hguide-i300").unwrap(), 3).unwrap();
+    write_imu(dir.join("imu_ideal.csv"), &ImuSeries::Increments(d.ideal.clone())).unwrap();
+    write_imu(dir.join("imu_lowcost.csv"), &ImuSeries::Increments(lo)).unwrap();
+    let mut g = d.gnss.clone();
+    for f in &mut g {
+        f.t += gnss_shift_s;
+    }
+    write_gnss(dir.join("gnss.csv"), &g).unwrap();
+    write_truth(dir.join("truth.csv"), &d.truth).unwrap();
+    let mut meta = SequenceMeta::new(
+        "nav-cli",
+        Generator::Program {
+            program: "vimu-nav tests".into(),
+            version: "0".into(),
+        },
+        100.0,
+    );
+    meta.imu.push(ImuEntry::new("imu_ideal.csv", ImuRole::Ideal));
+    meta.imu.push(ImuEntry::new("imu_lowcost.csv", ImuRole::Lowcost));
+    meta.gnss = Some(GnssEntry {
+        file: "gnss.csv".into(),
+        antenna_lever_arm_m: [0.3, 0.0, -1.0],
+    });
+    meta.truth = Some(TruthEntry {
+        file: "truth.csv".into(),
+        point: "vehicle".into(),
+    });
+    Sequence::write_meta(dir, &meta).unwrap();
+}
+
+fn vimu(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_vimu"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn nav_writes_solution_metrics_and_outages_and_eval_writes_table_iv() {
+    let dir = tmp("ok");
+    let seq = dir.join("seq");
+    std::fs::create_dir_all(&seq).unwrap();
+    sequence(&seq, 0.0);
+    let s = seq.to_str().unwrap();
+    let mut sols = Vec::new();
+    for (imu, model) in [("lowcost", "lowcost"), ("ideal", "reference")] {
+        let out = dir.join(imu);
+        let o = vimu(&[
+            "nav",
+            "--sequence",
+            s,
+            "--imu",
+            imu,
+            "--solver",
+            "ekf",
+            "--error-model",
+            model,
+            "--out",
+            out.to_str().unwrap(),
+            "--outage-every",
+            "30",
+            "--outage-length",
+            "10",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let m = std::fs::read_to_string(out.join("metrics.json")).unwrap();
+        for key in ["\"rms\"", "\"max\"", "\"cep95\""] {
+            assert_eq!(m.matches(key).count(), 1, "{m}");
+        }
+        for axis in ["e", "n", "u", "yaw", "pitch", "roll"] {
+            assert_eq!(m.matches(&format!("\"{axis}\":")).count(), 3, "{m}");
+        }
+        // 100 Hz for 60 s plus the initial state.
+        let sol = std::fs::read_to_string(out.join("solution.csv")).unwrap();
+        assert_eq!(sol.lines().count(), 1 + 6001);
+        let outages = std::fs::read_to_string(out.join("outages.csv")).unwrap();
+        assert_eq!(
+            outages.lines().next().unwrap(),
+            "start_s,end_s,horizontal_error_m"
+        );
+        assert_eq!(outages.lines().count(), 3, "{outages}");
+        sols.push(format!("{imu}={}", out.join("solution.csv").display()));
+    }
+    let ev = dir.join("eval");
+    let o = vimu(&[
+        "eval",
+        "nav",
+        "--truth",
+        s,
+        "--solution",
+        &sols[0],
+        "--solution",
+        &sols[1],
+        "--out",
+        ev.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = std::fs::read_to_string(ev.join("table.md")).unwrap();
+    assert!(table.starts_with("| Statistics | Solution | E(m) | N(m) | U(m) | Position Improvement |"));
+    assert!(
+        table.contains("| RMS | lowcost |")
+            && table.contains("| MAX | lowcost |")
+            && table.contains("| CEP95 |")
+    );
+    assert!(ev.join("cdf_horizontal.svg").is_file());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn gnss_that_does_not_overlap_the_imu_is_a_clear_error() {
+    let dir = tmp("bad");
+    sequence(&dir, 1000.0);
+    let out = dir.join("out");
+    let o = vimu(&[
+        "nav",
+        "--sequence",
+        dir.to_str().unwrap(),
+        "--imu",
+        "ideal",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("do not overlap"), "{err}");
+    assert!(!out.join("solution.csv").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}
