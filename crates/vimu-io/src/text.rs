@@ -169,6 +169,10 @@ impl AtomicFile {
             .ok_or_else(|| Error::format(path, "not a file path"))?
             .to_string_lossy();
         let tmp_path = path.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+        // An output path names where the user wants the file; its folder need not exist yet.
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        }
         let f = File::create(&tmp_path).map_err(|e| Error::io(&tmp_path, e))?;
         Ok(AtomicFile {
             final_path: path.to_path_buf(),
@@ -406,6 +410,18 @@ mod tests {
             let v = exact_preimage(x, x.to_degrees(), f64::to_radians);
             assert_eq!(v.to_radians().to_bits(), x.to_bits());
         }
+    }
+
+    #[test]
+    fn atomic_file_makes_its_folder_and_leaves_no_partial() {
+        let dir = std::env::temp_dir().join(format!("vimu-io-atomic-{}", std::process::id()));
+        let path = dir.join("a/b/out.csv");
+        let mut f = AtomicFile::create(&path).unwrap();
+        f.write_all(b"x\n").unwrap();
+        assert_eq!(f.commit().unwrap(), path);
+        assert_eq!(std::fs::read(&path).unwrap(), b"x\n");
+        assert_eq!(std::fs::read_dir(path.parent().unwrap()).unwrap().count(), 1);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! `generate`, `eval imu` and `nav` leave in a run folder, the tables (III and IV), the figures
 //! (3 to 6 and the Allan curves), the report page and the run manifest.
 
+pub mod config;
 pub mod figures;
 pub mod manifest;
 pub mod paper_numbers;

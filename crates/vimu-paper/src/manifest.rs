@@ -92,7 +92,7 @@ impl Manifest {
         let r = f();
         let status = match &r {
             Ok(_) => "done".to_string(),
-            Err(e) => format!("failed: {e}"),
+            Err(e) => format!("failed: {e:#}"),
         };
         self.stages.push(StageRecord {
             name: name.into(),

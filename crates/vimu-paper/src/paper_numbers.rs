@@ -6,6 +6,8 @@
 pub const TABLE3_AXES: [&str; 6] = ["acc_x", "acc_y", "acc_z", "gyro_x", "gyro_y", "gyro_z"];
 pub const TABLE3_I300: [f64; 6] = [0.2827, 1.1918, 1.2723, 0.1367, 0.2375, 0.2354];
 pub const TABLE3_OURS: [f64; 6] = [0.0426, 0.1056, 0.1098, 0.0202, 0.0343, 0.0333];
+/// Table III's improvement column as printed, %.
+pub const TABLE3_IMPROVEMENT: [f64; 6] = [84.9, 91.1, 91.3, 85.2, 85.5, 85.8];
 
 /// Table IV: E, N, U (m) and yaw, pitch, roll (deg) per statistic, I300 then the paper's.
 pub const TABLE4: [(&str, [f64; 6], [f64; 6]); 3] = [
@@ -49,7 +51,7 @@ mod tests {
     #[test]
     fn printed_table3_improvements() {
         // Cut to one decimal, as in Table IV.
-        let printed = [84.9, 91.1, 91.3, 85.2, 85.5, 85.8];
+        let printed = TABLE3_IMPROVEMENT;
         for i in 0..6 {
             let p = 100.0 * (1.0 - TABLE3_OURS[i] / TABLE3_I300[i]);
             assert!(

@@ -9,7 +9,7 @@ use vimu_nav::metrics::AXES;
 use vimu_report::Table;
 
 use crate::PaperError;
-use crate::paper_numbers::{TABLE3_AXES, TABLE3_I300, TABLE3_OURS, TABLE4};
+use crate::paper_numbers::{TABLE3_AXES, TABLE3_I300, TABLE3_IMPROVEMENT, TABLE3_OURS, TABLE4};
 
 pub fn read_json(path: &Path) -> Result<Value, PaperError> {
     let text = std::fs::read_to_string(path).map_err(|e| PaperError::io(path, e))?;
@@ -77,7 +77,7 @@ pub fn table3_markdown(rows: &[(String, ImuRmse)]) -> String {
             format!("{:.1}%", r.improvement_pct()),
             format!("{:.4}", TABLE3_I300[i]),
             format!("{:.4}", TABLE3_OURS[i]),
-            format!("{:.1}%", 100.0 * (1.0 - TABLE3_OURS[i] / TABLE3_I300[i])),
+            format!("{:.1}%", TABLE3_IMPROVEMENT[i]),
         ]);
     }
     t.to_markdown()

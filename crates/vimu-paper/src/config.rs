@@ -1,0 +1,199 @@
+//! The paper run's configuration: one TOML file, with a quick and a full preset.
+//!
+//! The model's own configuration is carried through untouched (`[model]`, in the format of
+//! `vimu train --config`), so this crate does not depend on the model crate.
+
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+use crate::PaperError;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperConfig {
+    /// One seed for the whole run; each stage derives its own from it (see the manifest).
+    pub seed: u64,
+    pub data: DataConfig,
+    /// Passed to `vimu train --config` as it is.
+    pub model: toml::Table,
+    pub generate: GenerateConfig,
+    pub nav: NavConfig,
+    #[serde(default)]
+    pub finetune: Option<FinetuneConfig>,
+    pub figures: FigureConfig,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataConfig {
+    /// Suite name under scenarios/suites/ (or a path).
+    pub suite: String,
+    /// Every sequence shortened by this factor (1 = the paper's Table II durations).
+    pub scale: f64,
+    /// Variants per suite entry (more training data).
+    pub variants: usize,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GenerateConfig {
+    /// ddpm or ddim.
+    pub sampler: String,
+    /// DDIM steps (ignored by ddpm).
+    pub steps: usize,
+    /// Samples averaged per window.
+    pub samples: usize,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NavConfig {
+    /// Solvers of `vimu nav`: ekf, ekf-rts, smoother.
+    pub solvers: Vec<String>,
+    /// batch or isam2.
+    pub smoother_mode: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FinetuneConfig {
+    /// A second paired data set (a folder with train/ and optionally val/ sequences).
+    pub data: PathBuf,
+    pub epochs: usize,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FigureConfig {
+    /// Length of the Fig. 3 window, s (the paper shows 0.2 s).
+    pub window_length: f64,
+}
+
+impl PaperConfig {
+    /// On two CPU cores in a few minutes: every sequence at 5 % of its length, a small model.
+    pub fn quick() -> Self {
+        PaperConfig {
+            seed: 1,
+            data: DataConfig {
+                suite: "smartpnt-like".into(),
+                scale: 0.05,
+                variants: 1,
+            },
+            model: model_table(16, 8, 200),
+            generate: GenerateConfig {
+                sampler: "ddim".into(),
+                steps: 20,
+                samples: 1,
+            },
+            nav: NavConfig {
+                solvers: vec!["ekf".into(), "smoother".into()],
+                smoother_mode: "batch".into(),
+            },
+            finetune: None,
+            figures: FigureConfig { window_length: 0.2 },
+        }
+    }
+
+    /// The paper's data volumes (Table II durations) and model width.
+    pub fn full() -> Self {
+        PaperConfig {
+            data: DataConfig {
+                suite: "smartpnt-like".into(),
+                scale: 1.0,
+                variants: 1,
+            },
+            model: model_table(64, 100, 200),
+            generate: GenerateConfig {
+                sampler: "ddim".into(),
+                steps: 50,
+                samples: 4,
+            },
+            ..Self::quick()
+        }
+    }
+
+    pub fn from_toml(text: &str, what: &str) -> Result<Self, PaperError> {
+        let c: PaperConfig = toml::from_str(text).map_err(|e| PaperError::Format(format!("{what}: {e}")))?;
+        c.check()
+            .map_err(|e| PaperError::Format(format!("{what}: {e}")))?;
+        Ok(c)
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_default()
+    }
+
+    pub fn check(&self) -> Result<(), String> {
+        if !(self.data.scale > 0.0 && self.data.scale <= 10.0) {
+            return Err(format!("data.scale {} must be in (0, 10]", self.data.scale));
+        }
+        if self.data.variants == 0 {
+            return Err("data.variants must be at least 1".into());
+        }
+        if !["ddpm", "ddim"].contains(&self.generate.sampler.as_str()) {
+            return Err(format!(
+                "generate.sampler {:?}: use ddpm or ddim",
+                self.generate.sampler
+            ));
+        }
+        if self.generate.steps == 0 || self.generate.samples == 0 {
+            return Err("generate.steps and generate.samples must be at least 1".into());
+        }
+        if self.nav.solvers.is_empty() {
+            return Err("nav.solvers is empty".into());
+        }
+        for s in &self.nav.solvers {
+            if !["ins", "ekf", "ekf-rts", "smoother"].contains(&s.as_str()) {
+                return Err(format!("nav.solvers: {s:?} is not ins, ekf, ekf-rts or smoother"));
+            }
+        }
+        if !["batch", "isam2"].contains(&self.nav.smoother_mode.as_str()) {
+            return Err(format!(
+                "nav.smoother_mode {:?}: use batch or isam2",
+                self.nav.smoother_mode
+            ));
+        }
+        if !(self.figures.window_length > 0.0) {
+            return Err("figures.window_length must be positive".into());
+        }
+        Ok(())
+    }
+}
+
+/// The model configuration of the presets, in `vimu train --config` form.
+fn model_table(channels: i64, epochs: i64, window: i64) -> toml::Table {
+    let text = format!(
+        "[net]\nchannels = {channels}\n[schedule]\nkind = \"allan_scaled\"\n[data]\nwindow = {window}\nstride = 50\n\
+         [train]\nepochs = {epochs}\n"
+    );
+    text.parse().unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_are_valid_and_round_trip_through_toml() {
+        for c in [PaperConfig::quick(), PaperConfig::full()] {
+            c.check().unwrap();
+            assert_eq!(PaperConfig::from_toml(&c.to_toml(), "preset").unwrap(), c);
+            assert_eq!(c.model["net"]["channels"].as_integer().map(|x| x > 0), Some(true));
+        }
+        assert_eq!(PaperConfig::full().data.scale, 1.0);
+    }
+
+    #[test]
+    fn bad_files_name_the_key() {
+        let mut c = PaperConfig::quick();
+        c.nav.solvers = vec!["kalman".into()];
+        let err = PaperConfig::from_toml(&c.to_toml(), "my.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("my.toml") && err.contains("kalman"), "{err}");
+        let err = PaperConfig::from_toml("seed = 1\nbogus = 2\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("x.toml"), "{err}");
+    }
+}
