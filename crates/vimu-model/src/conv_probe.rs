@@ -22,6 +22,10 @@ pub fn fit(
     steps: usize,
     seed: i64,
 ) -> Result<ProbeReport, tch::TchError> {
+    // libtorch's generator is global: two fits in parallel threads (the tests) would
+    // interleave their draws and lose the same-seed-same-result property.
+    static TORCH_RNG: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _guard = TORCH_RNG.lock().unwrap_or_else(|e| e.into_inner());
     tch::manual_seed(seed);
     let n_win = samples.len() / window;
     if n_win == 0 {

@@ -1,3 +1,60 @@
-//! The conditional diffusion model of vimu (tch/libtorch).
+//! The conditional diffusion model of vimu (tch/libtorch): virtual high-grade IMU data from
+//! low-cost IMU data (Lv, Zhu and Zhang, Section III-C).
+//!
+//! * [`config`]: the run configuration (TOML) and its defaults.
+//! * [`schedule`]: linear, cosine, the paper's Allan schedule (Eq. 8-9, which reduces to the
+//!   linear one) and the per-axis `allan_scaled` variant.
+//! * [`net`]: the U-Net with the Transformer bottleneck.
+//! * [`data`]: paired sequences (vimu-io layout), windows, normalization, σ_b0.
+//! * [`train`]: training (diffusion, deterministic baseline, low-pass fit), resume, fine-tune.
+//! * [`optim`]: AdamW, clipping, LR schedule, EMA (checkpointable).
+//! * [`checkpoint`]: the run folder format.
+//! * [`sample`]: DDPM / DDIM sampling, mean of S samples, streaming cross-faded stitching.
+//! * [`lowpass`]: the low-pass baseline.
+//! * [`eval`]: RMSE table, window and Allan plots.
+//! * [`conv_probe`]: the native-stack smoke check used by `vimu demo`.
+//!
+//! See `docs/model.md`.
 
+// Per-axis numerical loops index several arrays by the same axis; iterator chains would hide
+// that they run over the same six channels.
+#![allow(clippy::needless_range_loop)]
+
+pub mod checkpoint;
+pub mod config;
 pub mod conv_probe;
+pub mod data;
+pub mod error;
+pub mod eval;
+pub mod lowpass;
+pub mod net;
+pub mod optim;
+pub mod sample;
+pub mod schedule;
+pub mod synthetic;
+pub mod train;
+
+pub use checkpoint::Checkpoint;
+pub use config::{Config, Method, SampleConfig, Sampler, ScheduleKind};
+pub use error::{ModelError, Result};
+pub use sample::{GenerateSummary, Generator, generate};
+pub use schedule::Schedule;
+pub use train::{TrainData, TrainOptions, TrainSummary, train};
+
+/// Intra-op CPU threads of libtorch.
+pub fn set_threads(n: i32) {
+    tch::set_num_threads(n);
+}
+
+/// A progress bar with `template`, or a hidden one when `show` is false.
+pub(crate) fn progress_bar(show: bool, len: u64, template: &str) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let b = indicatif::ProgressBar::new(len);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(template)
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    b
+}

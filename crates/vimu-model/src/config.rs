@@ -1,0 +1,385 @@
+//! Run configuration (TOML): network, schedule, losses, data, training and sampling.
+//!
+//! Every key has a default that works, so an empty file is a valid configuration. The
+//! resolved configuration is stored in every checkpoint.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{ModelError, Result};
+
+/// What a run trains and what `generate` then does.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// The conditional DDPM of the paper.
+    #[default]
+    Diffusion,
+    /// The same backbone trained to output the reference directly (x_t = 0, t = 0).
+    Deterministic,
+    /// Per-axis centred moving average whose width minimizes the training RMSE.
+    Lowpass,
+}
+
+impl std::str::FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "diffusion" => Ok(Method::Diffusion),
+            "deterministic" => Ok(Method::Deterministic),
+            "lowpass" => Ok(Method::Lowpass),
+            _ => Err(format!("method {s:?}: use diffusion, deterministic or lowpass")),
+        }
+    }
+}
+
+/// The network (Section III-C-1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct NetConfig {
+    /// Base width C: encoder widths C, 2C, 2C; step embedding C then 2C.
+    pub channels: i64,
+    /// Attention heads of the bottleneck (must divide 2C).
+    pub heads: i64,
+    /// Transformer blocks in the bottleneck.
+    pub depth: i64,
+    /// Kernel of the convolutions (odd).
+    pub kernel: i64,
+}
+
+impl Default for NetConfig {
+    fn default() -> Self {
+        NetConfig {
+            channels: 32,
+            heads: 4,
+            depth: 1,
+            kernel: 5,
+        }
+    }
+}
+
+/// Which forward-process schedule.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ScheduleKind {
+    /// β linear from β_min to β_max (Ho et al.).
+    #[default]
+    Linear,
+    /// Cosine ᾱ (Nichol & Dhariwal).
+    Cosine,
+    /// The paper's Eq. (8)-(9), per axis, as written.
+    Allan,
+    /// The per-axis variant: the linear schedule's log-SNR shifted by each axis's noise level
+    /// relative to its signal (see docs/model.md).
+    AllanScaled,
+}
+
+/// The noise schedule (Section III-C-2).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ScheduleConfig {
+    pub kind: ScheduleKind,
+    /// Diffusion steps T.
+    pub steps: usize,
+    pub beta_min: f64,
+    pub beta_max: f64,
+    /// Sensor profile (vimu-allan TOML) of the low-cost IMU: σ_white and σ_rw per axis for
+    /// `allan` / `allan_scaled`. Relative paths are taken from the working folder.
+    pub profile: Option<PathBuf>,
+    /// Effective time range of Eq. (8).
+    pub t_range: [f64; 2],
+    /// `allan_scaled`: largest factor by which an axis's noise level may move its SNR.
+    pub max_ratio: f64,
+}
+
+impl Default for ScheduleConfig {
+    fn default() -> Self {
+        ScheduleConfig {
+            kind: ScheduleKind::Linear,
+            steps: 1000,
+            beta_min: 1e-4,
+            beta_max: 0.02,
+            profile: None,
+            t_range: [0.1, 10.0],
+            max_ratio: 10.0,
+        }
+    }
+}
+
+/// Physics losses (Eq. 11-14).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LossConfig {
+    /// λ1 of the bias smoothness loss (physical units: rad/s and m/s² per sample).
+    pub lambda_smooth: f64,
+    /// λ2 of the gyro integral consistency loss (rad).
+    pub lambda_integral: f64,
+    /// Physics losses are on for epochs > this (epochs count from 1).
+    pub warmup_epochs: usize,
+}
+
+impl Default for LossConfig {
+    fn default() -> Self {
+        LossConfig {
+            lambda_smooth: 1.0,
+            lambda_integral: 1.0,
+            warmup_epochs: 10,
+        }
+    }
+}
+
+/// Windows and augmentation (Section IV-A).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DataConfig {
+    /// Window length L (samples).
+    pub window: usize,
+    /// Training stride (samples).
+    pub stride: usize,
+    /// Add the random initial bias offset b0 to the condition.
+    pub bias_offset: bool,
+}
+
+impl Default for DataConfig {
+    fn default() -> Self {
+        DataConfig {
+            window: 200,
+            stride: 50,
+            bias_offset: true,
+        }
+    }
+}
+
+/// Optimization.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    pub epochs: usize,
+    pub batch: usize,
+    /// Peak learning rate of AdamW.
+    pub lr: f64,
+    pub weight_decay: f64,
+    /// Linear warm-up, optimizer steps; cosine decay to `lr_min_frac`·lr afterwards.
+    pub warmup_steps: usize,
+    pub lr_min_frac: f64,
+    /// Global gradient-norm clip.
+    pub grad_clip: f64,
+    /// EMA decay of the weights (ramped up as min(decay, (1+n)/(10+n))).
+    pub ema_decay: f64,
+    pub seed: u64,
+    /// Intra-op CPU threads of libtorch.
+    pub threads: i32,
+    /// Optional cap on windows per epoch (random subset each epoch); 0 = all.
+    pub max_windows_per_epoch: usize,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            epochs: 30,
+            batch: 32,
+            lr: 2e-3,
+            weight_decay: 1e-4,
+            warmup_steps: 100,
+            lr_min_frac: 0.05,
+            grad_clip: 1.0,
+            ema_decay: 0.999,
+            seed: 0,
+            threads: 2,
+            max_windows_per_epoch: 0,
+        }
+    }
+}
+
+/// Which reverse process.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Sampler {
+    /// Ancestral sampling over all T steps.
+    Ddpm,
+    /// Deterministic DDIM (η = 0) on `steps` evenly spaced steps.
+    #[default]
+    Ddim,
+}
+
+impl std::str::FromStr for Sampler {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "ddpm" => Ok(Sampler::Ddpm),
+            "ddim" => Ok(Sampler::Ddim),
+            _ => Err(format!("sampler {s:?}: use ddpm or ddim")),
+        }
+    }
+}
+
+/// Generation.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SampleConfig {
+    pub sampler: Sampler,
+    /// DDIM steps.
+    pub steps: usize,
+    /// Samples S averaged per window.
+    pub samples: usize,
+    /// Overlap of consecutive windows (samples); raised-cosine cross-fade over it.
+    pub overlap: usize,
+    /// Windows per forward pass.
+    pub batch: usize,
+    pub seed: u64,
+    /// Use the EMA weights.
+    pub use_ema: bool,
+    /// Clamp of x̂₀ during sampling, normalized units (the data have unit variance).
+    pub clip: f64,
+}
+
+impl Default for SampleConfig {
+    fn default() -> Self {
+        SampleConfig {
+            sampler: Sampler::Ddim,
+            steps: 50,
+            samples: 1,
+            overlap: 100,
+            batch: 64,
+            seed: 0,
+            use_ema: true,
+            clip: 6.0,
+        }
+    }
+}
+
+/// A whole run configuration.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    pub method: Method,
+    pub net: NetConfig,
+    pub schedule: ScheduleConfig,
+    pub loss: LossConfig,
+    pub data: DataConfig,
+    pub train: TrainConfig,
+    pub sample: SampleConfig,
+}
+
+impl Config {
+    pub fn from_toml(text: &str) -> Result<Self> {
+        let c: Config = toml::from_str(text).map_err(|e| ModelError::Config(e.to_string()))?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::file(path, e))?;
+        Config::from_toml(&text).map_err(|e| ModelError::file(path, e))
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_default()
+    }
+
+    /// Every problem, at once.
+    pub fn validate(&self) -> Result<()> {
+        let mut bad = Vec::new();
+        let n = &self.net;
+        if n.channels < 2 || n.channels % 2 != 0 {
+            bad.push(format!("net.channels {} must be even and >= 2", n.channels));
+        }
+        if n.heads < 1 || (2 * n.channels) % n.heads.max(1) != 0 {
+            bad.push(format!(
+                "net.heads {} must divide 2*channels = {}",
+                n.heads,
+                2 * n.channels
+            ));
+        }
+        if n.depth < 0 {
+            bad.push("net.depth must be >= 0".into());
+        }
+        if n.kernel < 1 || n.kernel % 2 == 0 {
+            bad.push(format!("net.kernel {} must be odd", n.kernel));
+        }
+        let s = &self.schedule;
+        if s.steps < 2 {
+            bad.push("schedule.steps must be >= 2".into());
+        }
+        if !(s.beta_min > 0.0 && s.beta_min < s.beta_max && s.beta_max < 1.0) {
+            bad.push(format!(
+                "schedule: need 0 < beta_min ({}) < beta_max ({}) < 1",
+                s.beta_min, s.beta_max
+            ));
+        }
+        if !(s.t_range[0].is_finite() && s.t_range[0] < s.t_range[1] && s.t_range[1].is_finite()) {
+            bad.push("schedule.t_range must be increasing".into());
+        }
+        if s.max_ratio.is_nan() || s.max_ratio < 1.0 {
+            bad.push("schedule.max_ratio must be >= 1".into());
+        }
+        let l = &self.loss;
+        if !(l.lambda_smooth >= 0.0 && l.lambda_integral >= 0.0) {
+            bad.push("loss lambdas must be >= 0".into());
+        }
+        let d = &self.data;
+        if d.window < 8 {
+            bad.push("data.window must be >= 8".into());
+        }
+        if d.stride == 0 {
+            bad.push("data.stride must be >= 1".into());
+        }
+        let t = &self.train;
+        if t.batch == 0 {
+            bad.push("train.batch must be >= 1".into());
+        }
+        if !(t.lr > 0.0 && t.lr.is_finite()) {
+            bad.push("train.lr must be > 0".into());
+        }
+        if !(0.0..1.0).contains(&t.ema_decay) {
+            bad.push("train.ema_decay must be in [0, 1)".into());
+        }
+        if t.grad_clip.is_nan() || t.grad_clip <= 0.0 {
+            bad.push("train.grad_clip must be > 0".into());
+        }
+        if !(0.0..=1.0).contains(&t.lr_min_frac) {
+            bad.push("train.lr_min_frac must be in [0, 1]".into());
+        }
+        if t.threads < 1 {
+            bad.push("train.threads must be >= 1".into());
+        }
+        let p = &self.sample;
+        if p.samples == 0 || p.batch == 0 {
+            bad.push("sample.samples and sample.batch must be >= 1".into());
+        }
+        if p.steps == 0 || p.steps > s.steps {
+            bad.push(format!("sample.steps must be in 1..={}", s.steps));
+        }
+        if p.clip.is_nan() || p.clip <= 0.0 {
+            bad.push("sample.clip must be > 0".into());
+        }
+        if p.overlap >= d.window {
+            bad.push("sample.overlap must be smaller than data.window".into());
+        }
+        if bad.is_empty() {
+            Ok(())
+        } else {
+            Err(ModelError::Config(bad.join("; ")))
+        }
+    }
+}
+
+/// `cpu`, `cuda` (an error where no CUDA device is usable) or `auto` (CUDA where available).
+pub fn parse_device(s: &str) -> Result<tch::Device> {
+    match s {
+        "cpu" => Ok(tch::Device::Cpu),
+        "auto" => Ok(tch::Device::cuda_if_available()),
+        "cuda" => {
+            if tch::Cuda::is_available() {
+                Ok(tch::Device::Cuda(0))
+            } else {
+                Err(ModelError::Config(
+                    "--device cuda: no CUDA device is usable by this libtorch (see README, On a GPU machine)"
+                        .into(),
+                ))
+            }
+        }
+        _ => Err(ModelError::Config(format!("device {s:?}: use cpu, cuda or auto"))),
+    }
+}

@@ -1,0 +1,367 @@
+//! Paired training data: the low-cost IMU (condition) and the reference IMU (target) of each
+//! sequence, as rates at the low-cost stamps, cut into windows and normalized.
+//!
+//! Where the reference stamps differ from the low-cost ones, the reference is linearly
+//! interpolated onto the low-cost stamps (low-cost samples outside the reference's time span
+//! are dropped); [`PairedSequence::interpolated`] says when that happened. Increment files are
+//! read as mean rates over their intervals.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use tch::{Kind, Tensor};
+use vimu_core::RateSample;
+use vimu_io::{ImuRole, Sequence};
+
+use crate::error::{ModelError, Result};
+
+/// Channel names in model order.
+pub const AXES: [&str; 6] = ["gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z"];
+
+pub fn row(s: &RateSample) -> [f64; 6] {
+    [s.gyro.x, s.gyro.y, s.gyro.z, s.accel.x, s.accel.y, s.accel.z]
+}
+
+/// One sequence as paired rows at common stamps.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PairedSequence {
+    pub name: String,
+    pub times: Vec<f64>,
+    pub cond: Vec<[f64; 6]>,
+    pub target: Vec<[f64; 6]>,
+    /// The reference was interpolated onto the low-cost stamps.
+    pub interpolated: bool,
+    /// Median sample interval, s.
+    pub dt: f64,
+}
+
+/// Median of successive stamp differences.
+pub fn median_dt(times: &[f64]) -> f64 {
+    let mut d: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+    if d.is_empty() {
+        return f64::NAN;
+    }
+    d.sort_by(f64::total_cmp);
+    d[d.len() / 2]
+}
+
+/// Linear interpolation of `rows` at `times_src` onto `times_dst` (both increasing). Returns
+/// the indices of `times_dst` inside the source span and the interpolated rows.
+pub fn interpolate(times_src: &[f64], rows: &[[f64; 6]], times_dst: &[f64]) -> (Vec<usize>, Vec<[f64; 6]>) {
+    let mut idx = Vec::new();
+    let mut out = Vec::new();
+    if times_src.is_empty() {
+        return (idx, out);
+    }
+    let (t0, t1) = (times_src[0], times_src[times_src.len() - 1]);
+    let mut j = 0;
+    for (k, &t) in times_dst.iter().enumerate() {
+        if t < t0 || t > t1 {
+            continue;
+        }
+        while j + 1 < times_src.len() && times_src[j + 1] < t {
+            j += 1;
+        }
+        let r = if j + 1 >= times_src.len() || times_src[j] == t {
+            rows[j]
+        } else if times_src[j + 1] == t {
+            rows[j + 1]
+        } else {
+            let w = (t - times_src[j]) / (times_src[j + 1] - times_src[j]);
+            std::array::from_fn(|c| rows[j][c] + w * (rows[j + 1][c] - rows[j][c]))
+        };
+        idx.push(k);
+        out.push(r);
+    }
+    (idx, out)
+}
+
+impl PairedSequence {
+    /// Reads the low-cost and the reference IMU of a sequence folder.
+    pub fn load(dir: &Path) -> Result<Self> {
+        let seq = Sequence::open(dir)?;
+        let low = seq
+            .read_imu(ImuRole::Lowcost)?
+            .ok_or_else(|| ModelError::file(dir, "the sequence has no low-cost IMU (role lowcost)"))?
+            .to_rates();
+        let refr = seq
+            .read_imu(ImuRole::Reference)?
+            .ok_or_else(|| ModelError::file(dir, "the sequence has no reference IMU (role reference)"))?
+            .to_rates();
+        let lt: Vec<f64> = low.iter().map(|s| s.t).collect();
+        let rt: Vec<f64> = refr.iter().map(|s| s.t).collect();
+        let rrows: Vec<[f64; 6]> = refr.iter().map(row).collect();
+        let same = lt.len() == rt.len() && lt.iter().zip(&rt).all(|(a, b)| (a - b).abs() <= 1e-9);
+        let (times, cond, target, interpolated) = if same {
+            (lt, low.iter().map(row).collect(), rrows, false)
+        } else {
+            let (idx, tgt) = interpolate(&rt, &rrows, &lt);
+            let times = idx.iter().map(|&k| lt[k]).collect();
+            let cond = idx.iter().map(|&k| row(&low[k])).collect();
+            (times, cond, tgt, true)
+        };
+        if times.len() < 2 {
+            return Err(ModelError::file(
+                dir,
+                "the low-cost and reference IMUs share fewer than 2 samples in time",
+            ));
+        }
+        let dt = median_dt(&times);
+        Ok(PairedSequence {
+            name: seq.meta.name.clone(),
+            times,
+            cond,
+            target,
+            interpolated,
+            dt,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+
+    /// Start indices of windows of `window` with `stride` (only whole windows).
+    pub fn window_starts(&self, window: usize, stride: usize) -> Vec<usize> {
+        if self.len() < window {
+            return Vec::new();
+        }
+        (0..=self.len() - window).step_by(stride).collect()
+    }
+}
+
+/// Every sequence folder (one with `meta.toml`) under `dir`, sorted by name.
+pub fn load_folder(dir: &Path) -> Result<Vec<PairedSequence>> {
+    let list = vimu_io::sequence::list_sequences(dir)?;
+    if list.is_empty() {
+        return Err(ModelError::file(
+            dir,
+            "holds no sequence folders (sub-folders with meta.toml)",
+        ));
+    }
+    list.iter().map(|p| PairedSequence::load(p)).collect()
+}
+
+/// Per-channel normalization (z = (x − mean)/std), from the training targets; the same
+/// statistics are applied to condition and target so that the low-cost-to-reference offset
+/// stays visible to the network in normalized units.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Normalization {
+    pub mean: [f64; 6],
+    pub std: [f64; 6],
+}
+
+impl Normalization {
+    pub fn fit(seqs: &[PairedSequence]) -> Result<Self> {
+        let n: usize = seqs.iter().map(|s| s.len()).sum();
+        if n < 2 {
+            return Err(ModelError::Data("fewer than 2 training samples".into()));
+        }
+        let mut mean = [0.0; 6];
+        for s in seqs {
+            for r in &s.target {
+                for c in 0..6 {
+                    mean[c] += r[c];
+                }
+            }
+        }
+        mean = mean.map(|m| m / n as f64);
+        let mut var = [0.0; 6];
+        for s in seqs {
+            for r in &s.target {
+                for c in 0..6 {
+                    var[c] += (r[c] - mean[c]).powi(2);
+                }
+            }
+        }
+        // A channel that never moves (a simulator at rest) would divide by zero: floor the
+        // std at a tiny positive value in its own units.
+        let std = var.map(|v| (v / (n - 1) as f64).sqrt().max(1e-9));
+        Ok(Normalization { mean, std })
+    }
+
+    pub fn apply(&self, r: &[f64; 6]) -> [f64; 6] {
+        std::array::from_fn(|c| (r[c] - self.mean[c]) / self.std[c])
+    }
+
+    pub fn invert(&self, z: &[f64; 6]) -> [f64; 6] {
+        std::array::from_fn(|c| z[c] * self.std[c] + self.mean[c])
+    }
+
+    /// (1, 6, 1) tensors of mean and std.
+    pub fn tensors(&self, device: tch::Device) -> (Tensor, Tensor) {
+        let m = Tensor::from_slice(&self.mean.map(|v| v as f32))
+            .view([1, 6, 1])
+            .to_device(device);
+        let s = Tensor::from_slice(&self.std.map(|v| v as f32))
+            .view([1, 6, 1])
+            .to_device(device);
+        (m, s)
+    }
+}
+
+/// σ_b0 per axis: the standard deviation over training windows of the per-window mean of
+/// (low-cost − reference).
+pub fn sigma_b0(seqs: &[PairedSequence], window: usize, stride: usize) -> [f64; 6] {
+    let mut means: Vec<[f64; 6]> = Vec::new();
+    for s in seqs {
+        for st in s.window_starts(window, stride) {
+            let mut m = [0.0; 6];
+            for k in st..st + window {
+                for c in 0..6 {
+                    m[c] += s.cond[k][c] - s.target[k][c];
+                }
+            }
+            means.push(m.map(|v| v / window as f64));
+        }
+    }
+    if means.len() < 2 {
+        return [0.0; 6];
+    }
+    let n = means.len() as f64;
+    std::array::from_fn(|c| {
+        let mu = means.iter().map(|m| m[c]).sum::<f64>() / n;
+        (means.iter().map(|m| (m[c] - mu).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+    })
+}
+
+/// RMS of (low-cost − reference) per axis in normalized units: the condition's noise level
+/// relative to the signal, used by the `allan_scaled` schedule when no profile is given.
+pub fn noise_levels(seqs: &[PairedSequence], norm: &Normalization) -> [f64; 6] {
+    let mut s2 = [0.0; 6];
+    let mut n = 0usize;
+    for s in seqs {
+        for (a, b) in s.cond.iter().zip(&s.target) {
+            for c in 0..6 {
+                s2[c] += ((a[c] - b[c]) / norm.std[c]).powi(2);
+            }
+            n += 1;
+        }
+    }
+    s2.map(|v| (v / n.max(1) as f64).sqrt().max(1e-12))
+}
+
+/// Rows [k0, k0 + len) of a sequence as a normalized (1, 6, len) float tensor.
+pub fn rows_tensor(rows: &[[f64; 6]], norm: &Normalization) -> Tensor {
+    let len = rows.len() as i64;
+    let mut flat = vec![0f32; 6 * rows.len()];
+    for (k, r) in rows.iter().enumerate() {
+        let z = norm.apply(r);
+        for c in 0..6 {
+            flat[c * rows.len() + k] = z[c] as f32;
+        }
+    }
+    Tensor::from_slice(&flat).view([1, 6, len])
+}
+
+/// All training windows, normalized: condition and target (N, 6, L).
+#[derive(Debug)]
+pub struct WindowSet {
+    pub cond: Tensor,
+    pub target: Tensor,
+}
+
+impl WindowSet {
+    pub fn build(
+        seqs: &[PairedSequence],
+        norm: &Normalization,
+        window: usize,
+        stride: usize,
+    ) -> Result<Self> {
+        let mut c = Vec::new();
+        let mut t = Vec::new();
+        for s in seqs {
+            for st in s.window_starts(window, stride) {
+                c.push(rows_tensor(&s.cond[st..st + window], norm));
+                t.push(rows_tensor(&s.target[st..st + window], norm));
+            }
+        }
+        if c.is_empty() {
+            return Err(ModelError::Data(format!(
+                "no sequence is as long as one window of {window} samples"
+            )));
+        }
+        Ok(WindowSet {
+            cond: Tensor::cat(&c, 0).to_kind(Kind::Float),
+            target: Tensor::cat(&t, 0).to_kind(Kind::Float),
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.cond.size()[0] as usize
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interpolation_is_exact_on_lines_and_drops_outside_samples() {
+        let ts: Vec<f64> = (0..11).map(|k| k as f64 * 0.1).collect();
+        let rows: Vec<[f64; 6]> = ts
+            .iter()
+            .map(|&t| [t, 2.0 * t, -t, 1.0, t + 3.0, 0.5 * t])
+            .collect();
+        let dst: Vec<f64> = (0..30).map(|k| -0.05 + k as f64 * 0.04).collect();
+        let (idx, out) = interpolate(&ts, &rows, &dst);
+        for (&k, r) in idx.iter().zip(&out) {
+            let t = dst[k];
+            assert!((0.0..=1.0).contains(&t));
+            assert!((r[1] - 2.0 * t).abs() < 1e-12 && (r[4] - t - 3.0).abs() < 1e-12);
+        }
+        assert_eq!(
+            idx.len(),
+            dst.iter().filter(|&&t| (0.0..=1.0).contains(&t)).count()
+        );
+    }
+
+    #[test]
+    fn sigma_b0_recovers_a_known_offset_spread() {
+        // Windows whose low-cost - reference difference is a constant c_w per window of 10:
+        // σ_b0 is the sample std of the c_w.
+        let offsets = [0.3, -0.1, 0.5, 0.0];
+        let mut cond = Vec::new();
+        let mut target = Vec::new();
+        for o in offsets {
+            for k in 0..10 {
+                let x = (k as f64).sin();
+                target.push([x; 6]);
+                cond.push([x + o; 6]);
+            }
+        }
+        let s = PairedSequence {
+            name: "t".into(),
+            times: (0..40).map(|k| k as f64).collect(),
+            cond,
+            target,
+            interpolated: false,
+            dt: 1.0,
+        };
+        let got = sigma_b0(&[s], 10, 10);
+        let mu = offsets.iter().sum::<f64>() / 4.0;
+        let want = (offsets.iter().map(|o| (o - mu).powi(2)).sum::<f64>() / 3.0).sqrt();
+        assert!((got[0] - want).abs() < 1e-12, "{got:?} vs {want}");
+    }
+
+    #[test]
+    fn normalization_round_trips() {
+        let n = Normalization {
+            mean: [1.0, -2.0, 0.0, 9.8, 0.1, 3.0],
+            std: [0.1, 2.0, 1.0, 0.5, 3.0, 1e-3],
+        };
+        let r = [0.3, 4.0, -1.0, 9.0, 2.0, 3.001];
+        let back = n.invert(&n.apply(&r));
+        for c in 0..6 {
+            assert!((back[c] - r[c]).abs() < 1e-12);
+        }
+    }
+}

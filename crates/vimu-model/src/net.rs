@@ -1,0 +1,352 @@
+//! The network of Section III-C-1: a 1-D U-Net with a Transformer bottleneck.
+//!
+//! ```text
+//! [x_t ; c]  (B, 12, L)
+//!   enc1  conv k, 12 → C,   stride 1, + emb, BN, ReLU      (B, C,  L)     ── skip ──┐
+//!   enc2  conv k, C → 2C,   stride 2, + emb, BN, ReLU      (B, 2C, L/2)             │
+//!   enc3  conv k, 2C → 2C,  stride 2, + emb, BN, ReLU      (B, 2C, L/4)             │
+//!   bottleneck: `depth` pre-LN Transformer blocks on 2C (MHA, LN, GELU FFN, sinusoidal positions)
+//!   upsample ×4 (linear interpolation) to L, concat with enc1 → 1×1 conv 3C → 2C  ◄──┘
+//!   dec1  conv k, 2C → 2C, BN, ReLU;  dec2  conv k, 2C → C, BN, ReLU;  dec3  conv k, C → 6
+//!   + input skip: 1×1 conv of [x_t ; c], 12 → 6, added to the output
+//! ```
+//!
+//! The input skip is not in the paper: the maps this network must learn are close to linear
+//! in its input (ε̂ ≈ x_t at high noise, x̂_0 ≈ c for the deterministic baseline), and through
+//! the BN-ReLU stack a small model learned ε̂ ≈ x_t so slowly that it under-predicted the
+//! noise at high t and sampling diverged; with the linear path that part is learned at once
+//! and the U-Net learns the correction.
+//!
+//! Step embedding: sinusoidal of width C, MLP (Linear C→2C, GELU, Linear 2C→2C), projected
+//! per block to its width and added to its features before BN: in the encoder as the paper
+//! says, and also in dec1 and dec2, because the ε̂ the decoder outputs scales with the step
+//! (ε = (x_t − √ᾱ x₀)/√(1−ᾱ)) and the decoder would otherwise learn the step only from
+//! its input features.
+//!
+//! The skip resolves the resolution mismatch between enc1 (length L) and the bottleneck
+//! (length L/4) by interpolating the bottleneck output up to L, not by pooling enc1 down:
+//! ε is white at the sample rate, so predicting it needs the full-resolution path, and the
+//! decoder then works at full resolution on the fused features.
+
+use rand::{Rng, SeedableRng};
+use tch::nn::{self, Init, Module, ModuleT};
+use tch::{Kind, Tensor};
+
+use crate::config::NetConfig;
+
+// Layers are created with constant weights and then filled by [`init_weights`] from a
+// seeded ChaCha8 generator: libtorch's own generator is global to the process, so parallel
+// runs (tests, or a library user's threads) would interleave their draws.
+fn lin_cfg() -> nn::LinearConfig {
+    nn::LinearConfig {
+        ws_init: Init::Const(0.0),
+        bs_init: Some(Init::Const(0.0)),
+        bias: true,
+    }
+}
+
+fn conv_cfg() -> nn::ConvConfig {
+    nn::ConvConfig {
+        ws_init: Init::Const(0.0),
+        bs_init: Init::Const(0.0),
+        ..Default::default()
+    }
+}
+
+/// Fills every weight matrix/kernel and its bias with U(−1/√fan_in, 1/√fan_in) (libtorch's
+/// default for linear and convolution layers) from `seed`, in variable-name order; norm
+/// gains and offsets keep their constant initial values.
+pub fn init_weights(vs: &nn::VarStore, seed: u64) {
+    let vars: std::collections::BTreeMap<String, Tensor> = vs.variables().into_iter().collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x1417_0000_0000_0001);
+    let fan_in = |w: &Tensor| {
+        let s = w.size();
+        (s.iter().skip(1).product::<i64>()).max(1) as f64
+    };
+    tch::no_grad(|| {
+        for (name, t) in &vars {
+            let weight = if let Some(prefix) = name.strip_suffix("bias") {
+                vars.get(&format!("{prefix}weight")).filter(|w| w.dim() >= 2)
+            } else if name.ends_with("weight") && t.dim() >= 2 {
+                Some(t)
+            } else {
+                None
+            };
+            let Some(w) = weight else { continue };
+            let b = 1.0 / fan_in(w).sqrt();
+            let v: Vec<f32> = (0..t.numel()).map(|_| rng.random_range(-b..b) as f32).collect();
+            let mut t = t.shallow_clone();
+            t.copy_(&Tensor::from_slice(&v).view(t.size().as_slice()));
+        }
+    });
+}
+
+/// Sinusoidal embedding of width `dim` of positions or steps `t` (any float shape [N]).
+pub fn sinusoidal(t: &Tensor, dim: i64) -> Tensor {
+    let half = dim / 2;
+    let freqs = (Tensor::arange(half, (Kind::Float, t.device())) * (-(10000f64.ln()) / half as f64)).exp();
+    let args = t.to_kind(Kind::Float).unsqueeze(-1) * freqs.unsqueeze(0);
+    Tensor::cat(&[args.sin(), args.cos()], -1)
+}
+
+#[derive(Debug)]
+struct ConvBlock {
+    conv: nn::Conv1D,
+    bn: nn::BatchNorm,
+    emb: Option<nn::Linear>,
+}
+
+impl ConvBlock {
+    fn new(p: nn::Path, cin: i64, cout: i64, k: i64, stride: i64, emb_dim: Option<i64>) -> Self {
+        let cfg = nn::ConvConfig {
+            stride,
+            padding: k / 2,
+            ..conv_cfg()
+        };
+        ConvBlock {
+            conv: nn::conv1d(&p / "conv", cin, cout, k, cfg),
+            bn: nn::batch_norm1d(
+                &p / "bn",
+                cout,
+                nn::BatchNormConfig {
+                    // tch's default draws the gains from U(0, 1) with the global generator.
+                    ws_init: Init::Const(1.0),
+                    ..Default::default()
+                },
+            ),
+            emb: emb_dim.map(|d| nn::linear(&p / "emb", d, cout, lin_cfg())),
+        }
+    }
+
+    fn forward(&self, x: &Tensor, emb: Option<&Tensor>, train: bool) -> Tensor {
+        let mut h = self.conv.forward(x);
+        if let (Some(lin), Some(e)) = (&self.emb, emb) {
+            // Not `+=`: that is an in-place add_ on a tensor autograd still needs.
+            h = &h + lin.forward(e).unsqueeze(-1);
+        }
+        self.bn.forward_t(&h, train).relu()
+    }
+}
+
+#[derive(Debug)]
+struct TransformerBlock {
+    ln1: nn::LayerNorm,
+    qkv: nn::Linear,
+    out: nn::Linear,
+    ln2: nn::LayerNorm,
+    ff1: nn::Linear,
+    ff2: nn::Linear,
+    heads: i64,
+}
+
+impl TransformerBlock {
+    fn new(p: nn::Path, d: i64, heads: i64) -> Self {
+        TransformerBlock {
+            ln1: nn::layer_norm(&p / "ln1", vec![d], Default::default()),
+            qkv: nn::linear(&p / "qkv", d, 3 * d, lin_cfg()),
+            out: nn::linear(&p / "out", d, d, lin_cfg()),
+            ln2: nn::layer_norm(&p / "ln2", vec![d], Default::default()),
+            ff1: nn::linear(&p / "ff1", d, 4 * d, lin_cfg()),
+            ff2: nn::linear(&p / "ff2", 4 * d, d, lin_cfg()),
+            heads,
+        }
+    }
+
+    /// x: (B, N, D).
+    fn forward(&self, x: &Tensor) -> Tensor {
+        let (b, n, d) = x.size3().unwrap_or((0, 0, 0));
+        let hd = d / self.heads;
+        let qkv = self
+            .qkv
+            .forward(&self.ln1.forward(x))
+            .view([b, n, 3, self.heads, hd])
+            .permute([2, 0, 3, 1, 4]);
+        let (q, k, v) = (qkv.get(0), qkv.get(1), qkv.get(2));
+        let att = (q.matmul(&k.transpose(-2, -1)) / (hd as f64).sqrt()).softmax(-1, Kind::Float);
+        let y = att.matmul(&v).permute([0, 2, 1, 3]).reshape([b, n, d]);
+        let x = x + self.out.forward(&y);
+        let f = self
+            .ff2
+            .forward(&self.ff1.forward(&self.ln2.forward(&x)).gelu("none"));
+        x + f
+    }
+}
+
+/// ε_θ(x_t, t, c) (or, for the deterministic baseline, x̂_0(c) with x_t = 0, t = 0).
+#[derive(Debug)]
+pub struct UNet {
+    c: i64,
+    emb1: nn::Linear,
+    emb2: nn::Linear,
+    enc1: ConvBlock,
+    enc2: ConvBlock,
+    enc3: ConvBlock,
+    blocks: Vec<TransformerBlock>,
+    fuse: nn::Conv1D,
+    dec1: ConvBlock,
+    dec2: ConvBlock,
+    dec3: nn::Conv1D,
+    inskip: nn::Conv1D,
+}
+
+impl UNet {
+    pub fn new(p: &nn::Path, cfg: &NetConfig) -> Self {
+        let c = cfg.channels;
+        let k = cfg.kernel;
+        let e = 2 * c;
+        let blocks = (0..cfg.depth)
+            .map(|i| TransformerBlock::new(p / "bottleneck" / i, 2 * c, cfg.heads))
+            .collect();
+        UNet {
+            c,
+            emb1: nn::linear(p / "emb1", c, e, lin_cfg()),
+            emb2: nn::linear(p / "emb2", e, e, lin_cfg()),
+            enc1: ConvBlock::new(p / "enc1", 12, c, k, 1, Some(e)),
+            enc2: ConvBlock::new(p / "enc2", c, 2 * c, k, 2, Some(e)),
+            enc3: ConvBlock::new(p / "enc3", 2 * c, 2 * c, k, 2, Some(e)),
+            blocks,
+            fuse: nn::conv1d(p / "fuse", 3 * c, 2 * c, 1, conv_cfg()),
+            dec1: ConvBlock::new(p / "dec1", 2 * c, 2 * c, k, 1, Some(e)),
+            dec2: ConvBlock::new(p / "dec2", 2 * c, c, k, 1, Some(e)),
+            inskip: nn::conv1d(p / "inskip", 12, 6, 1, conv_cfg()),
+            dec3: nn::conv1d(
+                p / "dec3",
+                c,
+                6,
+                k,
+                nn::ConvConfig {
+                    padding: k / 2,
+                    ..conv_cfg()
+                },
+            ),
+        }
+    }
+
+    /// x_t, c: (B, 6, L) normalized; t: (B) int64 step indices. Returns (B, 6, L).
+    pub fn forward(&self, x_t: &Tensor, t: &Tensor, cond: &Tensor, train: bool) -> Tensor {
+        let len = x_t.size()[2];
+        let emb = self
+            .emb2
+            .forward(&self.emb1.forward(&sinusoidal(t, self.c)).gelu("none"));
+        let input = Tensor::cat(&[x_t, cond], 1);
+        let h1 = self.enc1.forward(&input, Some(&emb), train);
+        let h2 = self.enc2.forward(&h1, Some(&emb), train);
+        let h3 = self.enc3.forward(&h2, Some(&emb), train);
+        // (B, 2C, N) → (B, N, 2C) tokens with sinusoidal positions.
+        let mut z = h3.transpose(1, 2);
+        let n = z.size()[1];
+        let pos = sinusoidal(&Tensor::arange(n, (Kind::Float, z.device())), 2 * self.c);
+        // Not `+=`: z is a view of enc3's ReLU output, which autograd still needs.
+        z = &z + pos.unsqueeze(0);
+        for b in &self.blocks {
+            z = b.forward(&z);
+        }
+        let z = z.transpose(1, 2).upsample_linear1d([len], false, None::<f64>);
+        let f = self.fuse.forward(&Tensor::cat(&[h1, z], 1));
+        let d = self
+            .dec2
+            .forward(&self.dec1.forward(&f, None, train), None, train);
+        self.dec3.forward(&d) + self.inskip.forward(&input)
+    }
+}
+
+/// Number of trainable parameters in a var store.
+pub fn parameter_count(vs: &nn::VarStore) -> i64 {
+    vs.trainable_variables().iter().map(|t| t.numel() as i64).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::Device;
+
+    #[test]
+    fn shapes_round_trip_for_odd_and_even_lengths() {
+        let vs = nn::VarStore::new(Device::Cpu);
+        let cfg = NetConfig {
+            channels: 8,
+            heads: 2,
+            depth: 2,
+            kernel: 3,
+        };
+        let net = UNet::new(&vs.root(), &cfg);
+        init_weights(&vs, 0);
+        for len in [32i64, 50, 37] {
+            let x = (Tensor::arange(3 * 6 * len, (Kind::Float, Device::Cpu)) * 0.37)
+                .sin()
+                .view([3, 6, len]);
+            let t = Tensor::from_slice(&[0i64, 5, 999]);
+            let y = net.forward(&x, &t, &x, true);
+            assert_eq!(y.size(), vec![3, 6, len]);
+        }
+        // enc1 (12·8·3+8) + its emb (16·8+8) + BN(2·8) ... counted independently:
+        let c = 8i64;
+        let k = 3i64;
+        let conv = |ci: i64, co: i64, k: i64| ci * co * k + co;
+        let lin = |i: i64, o: i64| i * o + o;
+        let d = 2 * c;
+        let expected = lin(c, d)
+            + lin(d, d)
+            + conv(12, c, k)
+            + lin(d, c)
+            + 2 * c
+            + conv(c, 2 * c, k)
+            + lin(d, 2 * c)
+            + 4 * c
+            + conv(2 * c, 2 * c, k)
+            + lin(d, 2 * c)
+            + 4 * c
+            + 2 * (2 * d + lin(d, 3 * d) + lin(d, d) + 2 * d + lin(d, 4 * d) + lin(4 * d, d))
+            + conv(3 * c, 2 * c, 1)
+            + conv(2 * c, 2 * c, k)
+            + lin(d, 2 * c)
+            + 4 * c
+            + conv(2 * c, c, k)
+            + lin(d, c)
+            + 2 * c
+            + conv(c, 6, k)
+            + conv(12, 6, 1);
+        assert_eq!(parameter_count(&vs), expected);
+    }
+
+    #[test]
+    fn init_is_seeded_and_scaled_by_fan_in() {
+        let cfg = NetConfig::default();
+        let a = nn::VarStore::new(Device::Cpu);
+        let _n = UNet::new(&a.root(), &cfg);
+        init_weights(&a, 5);
+        let b = nn::VarStore::new(Device::Cpu);
+        let _m = UNet::new(&b.root(), &cfg);
+        init_weights(&b, 5);
+        let (va, vb) = (a.variables(), b.variables());
+        for (k, t) in &va {
+            assert!(t.equal(&vb[k]), "{k}");
+        }
+        // enc2 kernel: fan-in C·k = 32·5; uniform on ±1/√160 has max near the bound.
+        let w = &va["enc2.conv.weight"];
+        let bound = 1.0 / 160f64.sqrt();
+        let mx = w.abs().max().double_value(&[]);
+        assert!(mx <= bound && mx > 0.95 * bound, "{mx} vs {bound}");
+        assert_eq!(va["enc2.bn.weight"].min().double_value(&[]), 1.0);
+    }
+
+    #[test]
+    fn sinusoidal_embedding_values() {
+        let e = sinusoidal(&Tensor::from_slice(&[0.0f32, 1.0]), 4);
+        let v: Vec<f32> = Vec::try_from(e.flatten(0, -1)).unwrap();
+        // freqs 1 and 1e-2: [sin 0, sin 0, cos 0, cos 0], [sin 1, sin .01, cos 1, cos .01]
+        let want = [
+            0.0,
+            0.0,
+            1.0,
+            1.0,
+            1f32.sin(),
+            0.01f32.sin(),
+            1f32.cos(),
+            0.01f32.cos(),
+        ];
+        for (a, b) in v.iter().zip(want) {
+            assert!((a - b).abs() < 1e-6);
+        }
+    }
+}

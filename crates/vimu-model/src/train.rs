@@ -1,0 +1,481 @@
+//! Training: diffusion (ε prediction, Eq. 7, plus the physics losses of Eq. 11-14 after the
+//! warm-up), the deterministic baseline (same backbone, x̂_0 directly) and the low-pass fit.
+//!
+//! All randomness of a run (window order, diffusion steps, noise, bias offsets) comes from one
+//! ChaCha8 generator seeded from `train.seed` and saved in every checkpoint, and the network
+//! initialization from another one seeded the same way (never libtorch's process-global
+//! generator), so on CPU the same seed gives the same model, also with runs in parallel
+//! threads, and a resumed run continues exactly where the interrupted one stopped.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use tch::{Device, Kind, Tensor, nn::VarStore};
+
+use crate::checkpoint::{self, Checkpoint, EpochRecord, RngState, TrainState};
+use crate::config::{Config, Method, ScheduleKind};
+use crate::data::{self, Normalization, PairedSequence, WindowSet};
+use crate::error::{ModelError, Result};
+use crate::net::{UNet, parameter_count};
+use crate::optim::{self, AdamW};
+use crate::schedule::{Schedule, profile_sigmas};
+
+/// Training and validation sequences of a data set.
+#[derive(Clone, Debug)]
+pub struct TrainData {
+    pub train: Vec<PairedSequence>,
+    pub val: Vec<PairedSequence>,
+}
+
+impl TrainData {
+    /// `dir/train/` (required) and `dir/val/` (optional) sequence folders.
+    pub fn load(dir: &Path) -> Result<Self> {
+        let train = data::load_folder(&dir.join("train"))?;
+        let vdir = dir.join("val");
+        let val = if vdir.is_dir() {
+            data::load_folder(&vdir)?
+        } else {
+            Vec::new()
+        };
+        Ok(TrainData { train, val })
+    }
+
+    pub fn any_interpolated(&self) -> bool {
+        self.train.iter().chain(&self.val).any(|s| s.interpolated)
+    }
+}
+
+/// How to run [`train`].
+#[derive(Clone, Debug)]
+pub struct TrainOptions {
+    pub out: PathBuf,
+    /// Continue the run in `out` from its checkpoint (its stored configuration is used).
+    pub resume: bool,
+    /// Start from the weights, normalization and schedule of another run (fine-tuning).
+    pub init: Option<PathBuf>,
+    pub device: Device,
+    /// Stop after this epoch even if the configuration asks for more (a planned interruption;
+    /// used by tests and for running in slices).
+    pub stop_after_epoch: Option<usize>,
+    pub progress: bool,
+}
+
+impl TrainOptions {
+    pub fn new(out: impl Into<PathBuf>) -> Self {
+        TrainOptions {
+            out: out.into(),
+            resume: false,
+            init: None,
+            device: Device::Cpu,
+            stop_after_epoch: None,
+            progress: false,
+        }
+    }
+}
+
+/// A network and its EMA twin.
+pub struct Nets {
+    pub vs: VarStore,
+    pub net: UNet,
+    pub ema_vs: VarStore,
+    pub ema: UNet,
+}
+
+impl Nets {
+    pub fn new(cfg: &Config, device: Device) -> Result<Self> {
+        let vs = VarStore::new(device);
+        let net = UNet::new(&vs.root(), &cfg.net);
+        crate::net::init_weights(&vs, cfg.train.seed);
+        let mut ema_vs = VarStore::new(device);
+        let ema = UNet::new(&ema_vs.root(), &cfg.net);
+        ema_vs.copy(&vs)?;
+        Ok(Nets { vs, net, ema_vs, ema })
+    }
+}
+
+/// Normal(0, 1) f32 values from the run's generator.
+pub fn normals(rng: &mut ChaCha8Rng, n: usize) -> Vec<f32> {
+    (0..n).map(|_| rng.sample::<f32, _>(StandardNormal)).collect()
+}
+
+fn load_profile_sigmas(cfg: &Config, rate_hz: f64) -> Result<Option<([f64; 6], [f64; 6])>> {
+    match &cfg.schedule.profile {
+        None => Ok(None),
+        Some(p) => {
+            let prof = vimu_allan::SensorProfile::load(p)?;
+            Ok(Some(profile_sigmas(&prof, rate_hz)))
+        }
+    }
+}
+
+/// The fresh checkpoint of a run on `data` (statistics, schedule, no training yet).
+pub fn prepare(cfg: &Config, data: &TrainData) -> Result<Checkpoint> {
+    cfg.validate()?;
+    let norm = Normalization::fit(&data.train)?;
+    let dt = data::median_dt(&data.train[0].times);
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(ModelError::Data(
+            "cannot tell the sample interval of the training data".into(),
+        ));
+    }
+    let sig = load_profile_sigmas(cfg, 1.0 / dt)?;
+    let levels = match (cfg.schedule.kind, sig) {
+        // Allan-derived level of each axis over one window, in normalized units.
+        (ScheduleKind::AllanScaled, Some((w, rw))) => {
+            let tau = cfg.data.window as f64 * dt;
+            std::array::from_fn(|i| (w[i].powi(2) + rw[i].powi(2) * tau).sqrt() / norm.std[i])
+        }
+        _ => data::noise_levels(&data.train, &norm),
+    };
+    let schedule = Schedule::from_config(&cfg.schedule, sig, levels)?.params;
+    Ok(Checkpoint {
+        format: checkpoint::FORMAT.into(),
+        config: cfg.clone(),
+        norm,
+        sigma_b0: data::sigma_b0(&data.train, cfg.data.window, cfg.data.stride),
+        schedule,
+        dt,
+        lowpass_widths: None,
+        parameters: 0,
+        train_sequences: data.train.iter().map(|s| s.name.clone()).collect(),
+        val_sequences: data.val.iter().map(|s| s.name.clone()).collect(),
+        state: TrainState {
+            epoch: 0,
+            step: 0,
+            rng: RngState::of(cfg.train.seed, &ChaCha8Rng::seed_from_u64(cfg.train.seed)),
+            history: Vec::new(),
+        },
+    })
+}
+
+/// Per-batch tensors the losses need, built once per run.
+struct LossCtx {
+    ab: Tensor,
+    mean: Tensor,
+    std: Tensor,
+    b0_scale: Tensor,
+    dt: f64,
+}
+
+/// The losses of one batch.
+pub struct BatchLoss {
+    pub total: Tensor,
+    pub simple: f64,
+    pub smooth: f64,
+    pub integral: f64,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn batch_loss(
+    cfg: &Config,
+    net: &UNet,
+    ctx: &LossCtx,
+    cond: &Tensor,
+    x0: &Tensor,
+    rng: &mut ChaCha8Rng,
+    physics: bool,
+    train: bool,
+) -> BatchLoss {
+    let (b, _, l) = x0.size3().unwrap_or((0, 0, 0));
+    let dev = x0.device();
+    let mut cond = cond.shallow_clone();
+    if cfg.data.bias_offset && train {
+        let z = Tensor::from_slice(&normals(rng, (b * 6) as usize))
+            .view([b, 6, 1])
+            .to_device(dev);
+        cond = &cond + z * &ctx.b0_scale;
+    }
+    let (simple, x0_hat, w) = match cfg.method {
+        Method::Diffusion | Method::Lowpass => {
+            let steps = ctx.ab.size()[0];
+            let t: Vec<i64> = (0..b).map(|_| rng.random_range(0..steps)).collect();
+            let t = Tensor::from_slice(&t).to_device(dev);
+            let eps = Tensor::from_slice(&normals(rng, (b * 6 * l) as usize))
+                .view([b, 6, l])
+                .to_device(dev);
+            let ab = ctx.ab.index_select(0, &t).unsqueeze(-1);
+            let (sa, s1a) = (ab.sqrt(), (ab.ones_like() - &ab).sqrt());
+            let x_t = &sa * x0 + &s1a * &eps;
+            let pred = net.forward(&x_t, &t, &cond, train);
+            let simple = pred.mse_loss(&eps, tch::Reduction::Mean);
+            let x0_hat = (&x_t - &s1a * &pred) / &sa;
+            // x̂_0 from ε is (x_t − √(1−ᾱ)ε̂)/√ᾱ: at large t a small ε error is magnified by
+            // 1/√ᾱ (up to ~160×), so the physics terms are weighted by ᾱ per window.
+            let w = ab.mean_dim([1, 2].as_slice(), false, Kind::Float);
+            (simple, x0_hat, w)
+        }
+        Method::Deterministic => {
+            let zeros = x0.zeros_like();
+            let t = Tensor::zeros([b], (Kind::Int64, dev));
+            let pred = net.forward(&zeros, &t, &cond, train);
+            let simple = pred.mse_loss(x0, tch::Reduction::Mean);
+            (simple, pred, Tensor::ones([b], (Kind::Float, dev)))
+        }
+    };
+    let mut total = simple.shallow_clone();
+    let (mut smooth_v, mut integ_v) = (0.0, 0.0);
+    if physics {
+        // Physical units (rad/s, m/s²): Eq. (11) bias = low-cost − generated.
+        let xp = &x0_hat * &ctx.std + &ctx.mean;
+        let cp = &cond * &ctx.std + &ctx.mean;
+        let tp = x0 * &ctx.std + &ctx.mean;
+        let bias = cp - &xp;
+        let db = bias.narrow(2, 1, l - 1) - bias.narrow(2, 0, l - 1);
+        let vnorm =
+            |x: &Tensor| (x.square().sum_dim_intlist([1].as_slice(), false, Kind::Float) + 1e-12).sqrt();
+        // Eq. (12): mean over time of ‖Δb‖ for the gyro and the accel triad.
+        let smooth = (vnorm(&db.narrow(1, 0, 3)) + vnorm(&db.narrow(1, 3, 3))).mean_dim(
+            [1].as_slice(),
+            false,
+            Kind::Float,
+        );
+        // Eq. (13): ‖cumsum(x̂_gyro Δt) − cumsum(x_gyro Δt)‖ over the window.
+        let e = (xp.narrow(1, 0, 3) - tp.narrow(1, 0, 3)).cumsum(2, Kind::Float) * ctx.dt;
+        let integ = vnorm(&e).mean_dim([1].as_slice(), false, Kind::Float);
+        let wsum = w.sum(Kind::Float) + 1e-12;
+        let smooth = (&w * smooth).sum(Kind::Float) / &wsum;
+        let integ = (&w * integ).sum(Kind::Float) / &wsum;
+        smooth_v = smooth.double_value(&[]);
+        integ_v = integ.double_value(&[]);
+        total = total + smooth * cfg.loss.lambda_smooth + integ * cfg.loss.lambda_integral;
+    }
+    BatchLoss {
+        simple: simple.double_value(&[]),
+        total,
+        smooth: smooth_v,
+        integral: integ_v,
+    }
+}
+
+/// Mean simple loss of the EMA network on `ws`, with a fixed generator (deterministic).
+fn validate(cfg: &Config, net: &UNet, ctx: &LossCtx, ws: &WindowSet) -> f64 {
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.train.seed ^ 0x005e_ed0f_7a11);
+    let n = ws.len() as i64;
+    let bs = cfg.train.batch as i64;
+    let mut sum = 0.0;
+    let mut count = 0.0;
+    tch::no_grad(|| {
+        let mut k = 0;
+        while k < n {
+            let m = bs.min(n - k);
+            let c = ws.cond.narrow(0, k, m);
+            let x = ws.target.narrow(0, k, m);
+            let l = batch_loss(cfg, net, ctx, &c, &x, &mut rng, false, false);
+            sum += l.simple * m as f64;
+            count += m as f64;
+            k += m;
+        }
+    });
+    sum / count.max(1.0)
+}
+
+/// What a training run did.
+#[derive(Clone, Debug)]
+pub struct TrainSummary {
+    pub checkpoint: Checkpoint,
+    pub windows: usize,
+    pub seconds: f64,
+}
+
+fn read_init(path: &Path) -> Result<Checkpoint> {
+    let c = Checkpoint::read(path)?;
+    if c.config.method == Method::Lowpass {
+        return Err(ModelError::ckpt(
+            path,
+            "a low-pass run has no weights to start from",
+        ));
+    }
+    Ok(c)
+}
+
+/// Trains (or resumes, or fine-tunes) a run and writes its checkpoint after every epoch.
+pub fn train(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<TrainSummary> {
+    let started = Instant::now();
+    let out = &opts.out;
+    let mut ck = if opts.resume {
+        Checkpoint::read(out)?
+    } else {
+        let mut ck = prepare(cfg, data)?;
+        if let Some(init) = &opts.init {
+            let ic = read_init(init)?;
+            // The weights only mean something with the statistics and schedule they were
+            // trained with, so those come from the initial run; the rest from `cfg`.
+            ck.norm = ic.norm;
+            ck.sigma_b0 = ic.sigma_b0;
+            ck.schedule = ic.schedule;
+            ck.config.net = ic.config.net;
+            ck.config.schedule = ic.config.schedule;
+            ck.config.data.window = ic.config.data.window;
+        }
+        ck
+    };
+    let cfg = ck.config.clone();
+    tch::set_num_threads(cfg.train.threads);
+    if cfg.method == Method::Lowpass {
+        ck.lowpass_widths = Some(crate::lowpass::fit_widths(&data.train));
+        ck.state.epoch = cfg.train.epochs;
+        ck.write(out, None, None, None)?;
+        return Ok(TrainSummary {
+            checkpoint: ck,
+            windows: 0,
+            seconds: started.elapsed().as_secs_f64(),
+        });
+    }
+    let device = opts.device;
+    let mut nets = Nets::new(&cfg, device)?;
+    let params = optim::trainable(&nets.vs);
+    let mut opt = AdamW::new(&params, cfg.train.weight_decay);
+    if opts.resume {
+        checkpoint::load_vars(&mut nets.vs, &out.join(checkpoint::MODEL))?;
+        checkpoint::load_vars(&mut nets.ema_vs, &out.join(checkpoint::EMA))?;
+        opt.load(&out.join(checkpoint::OPTIM))?;
+        if opt.step as u64 != ck.state.step {
+            return Err(ModelError::ckpt(
+                out,
+                format!(
+                    "optimizer state is at step {} but checkpoint.json at {}",
+                    opt.step, ck.state.step
+                ),
+            ));
+        }
+    } else if let Some(init) = &opts.init {
+        checkpoint::load_vars(&mut nets.vs, &init.join(checkpoint::EMA))?;
+        nets.ema_vs.copy(&nets.vs)?;
+    }
+    ck.parameters = parameter_count(&nets.vs);
+    let schedule = Schedule::from_params(&ck.schedule)?;
+    let ab: Vec<f32> = schedule
+        .alpha_bar()
+        .iter()
+        .flat_map(|a| a.map(|v| v as f32))
+        .collect();
+    let (mean, std) = ck.norm.tensors(device);
+    let b0 = Tensor::from_slice(&std::array::from_fn::<f32, 6, _>(|i| {
+        (ck.sigma_b0[i] / ck.norm.std[i]) as f32
+    }))
+    .view([1, 6, 1])
+    .to_device(device);
+    let ctx = LossCtx {
+        ab: Tensor::from_slice(&ab)
+            .view([schedule.steps() as i64, 6])
+            .to_device(device),
+        mean,
+        std,
+        b0_scale: b0,
+        dt: ck.dt,
+    };
+    let window = cfg.data.window;
+    let ws = WindowSet::build(&data.train, &ck.norm, window, cfg.data.stride)?;
+    let ws = WindowSet {
+        cond: ws.cond.to_device(device),
+        target: ws.target.to_device(device),
+    };
+    let val = if data.val.is_empty() {
+        None
+    } else {
+        let v = WindowSet::build(&data.val, &ck.norm, window, window)?;
+        Some(WindowSet {
+            cond: v.cond.to_device(device),
+            target: v.target.to_device(device),
+        })
+    };
+    let n = ws.len();
+    let per_epoch = if cfg.train.max_windows_per_epoch > 0 {
+        n.min(cfg.train.max_windows_per_epoch)
+    } else {
+        n
+    };
+    let batches = per_epoch.div_ceil(cfg.train.batch) as u64;
+    let total_steps = batches * cfg.train.epochs as u64;
+    let mut rng = ck.state.rng.restore()?;
+    let last = opts
+        .stop_after_epoch
+        .unwrap_or(cfg.train.epochs)
+        .min(cfg.train.epochs);
+    let bar = crate::progress_bar(
+        opts.progress,
+        batches * (last.saturating_sub(ck.state.epoch)) as u64,
+        "{elapsed_precise} [{bar:30}] {pos}/{len} {msg}",
+    );
+    let mut windows_done = 0usize;
+    for epoch in ck.state.epoch + 1..=last {
+        let t0 = Instant::now();
+        let physics = epoch > cfg.loss.warmup_epochs
+            && (cfg.loss.lambda_smooth > 0.0 || cfg.loss.lambda_integral > 0.0);
+        // Fisher-Yates from the run's generator: the order is part of the saved state.
+        let mut order: Vec<i64> = (0..n as i64).collect();
+        for i in (1..n).rev() {
+            let j = rng.random_range(0..=i);
+            order.swap(i, j);
+        }
+        order.truncate(per_epoch);
+        let (mut s_tot, mut s_simple, mut s_smooth, mut s_int) = (0.0, 0.0, 0.0, 0.0);
+        let mut lr = 0.0;
+        for chunk in order.chunks(cfg.train.batch) {
+            let idx = Tensor::from_slice(chunk).to_device(device);
+            let c = ws.cond.index_select(0, &idx);
+            let x = ws.target.index_select(0, &idx);
+            let l = batch_loss(&cfg, &nets.net, &ctx, &c, &x, &mut rng, physics, true);
+            AdamW::zero_grad(&params);
+            l.total.backward();
+            AdamW::clip_grad_norm(&params, cfg.train.grad_clip);
+            lr = optim::lr_at(
+                ck.state.step,
+                total_steps,
+                cfg.train.lr,
+                cfg.train.warmup_steps as u64,
+                cfg.train.lr_min_frac,
+            );
+            opt.step(&params, lr);
+            optim::ema_update(&nets.ema_vs, &nets.vs, cfg.train.ema_decay, ck.state.step);
+            ck.state.step += 1;
+            let tot = l.total.double_value(&[]);
+            if !tot.is_finite() {
+                return Err(ModelError::Data(format!(
+                    "loss became {tot} at epoch {epoch}, step {}; lower train.lr",
+                    ck.state.step
+                )));
+            }
+            let m = chunk.len() as f64;
+            s_tot += tot * m;
+            s_simple += l.simple * m;
+            s_smooth += l.smooth * m;
+            s_int += l.integral * m;
+            windows_done += chunk.len();
+            bar.inc(1);
+            bar.set_message(format!(
+                "epoch {epoch}/{last} loss {tot:.4} simple {:.4} smooth {:.2e} integral {:.2e}",
+                l.simple, l.smooth, l.integral
+            ));
+        }
+        let pe = per_epoch as f64;
+        let secs = t0.elapsed().as_secs_f64();
+        let val_loss = val.as_ref().map(|v| validate(&cfg, &nets.ema, &ctx, v));
+        ck.state.rng = RngState::of(cfg.train.seed, &rng);
+        ck.state.epoch = epoch;
+        ck.state.history.push(EpochRecord {
+            epoch,
+            loss: s_tot / pe,
+            simple: s_simple / pe,
+            smooth: s_smooth / pe,
+            integral: s_int / pe,
+            val: val_loss,
+            lr,
+            seconds: secs,
+            windows_per_s: pe / secs.max(1e-9),
+        });
+        ck.write(out, Some(&nets.vs), Some(&nets.ema_vs), Some(&opt))?;
+        if let Some(v) = val_loss {
+            bar.println(format!("epoch {epoch}: train {:.4} val {v:.4}", s_tot / pe));
+        }
+    }
+    bar.finish_and_clear();
+    Ok(TrainSummary {
+        checkpoint: ck,
+        windows: windows_done,
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
