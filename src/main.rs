@@ -28,6 +28,12 @@ enum Command {
     Simulate(cmd::simulate::Args),
     /// GNSS/INS navigation (EKF, RTS, GTSAM smoother) of a sequence or a recording.
     Nav(cmd::nav::Args),
+    /// Train the diffusion model (or a baseline) on paired sequences.
+    Train(cmd::train::Args),
+    /// Write the virtual IMU of a sequence with a trained model.
+    Generate(cmd::generate::Args),
+    /// Evaluate virtual IMU data (`eval imu`) or navigation (`eval nav`).
+    Eval(cmd::eval::Args),
 }
 
 fn main() -> Result<()> {
@@ -38,5 +44,8 @@ fn main() -> Result<()> {
         Command::Demo(a) => cmd::demo::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
         Command::Nav(a) => cmd::nav::run(a),
+        Command::Train(a) => cmd::train::run(a),
+        Command::Generate(a) => cmd::generate::run(a),
+        Command::Eval(a) => cmd::eval::run(a),
     }
 }
