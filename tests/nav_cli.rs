@@ -85,7 +85,7 @@ fn nav_writes_solution_metrics_and_outages_and_eval_writes_table_iv() {
             "--out",
             out.to_str().unwrap(),
             "--outage-every",
-            "30",
+            "25",
             "--outage-length",
             "10",
         ]);
@@ -97,9 +97,10 @@ fn nav_writes_solution_metrics_and_outages_and_eval_writes_table_iv() {
         for axis in ["e", "n", "u", "yaw", "pitch", "roll"] {
             assert_eq!(m.matches(&format!("\"{axis}\":")).count(), 3, "{m}");
         }
-        // 100 Hz for 60 s plus the initial state.
+        // 6000 increments ending at 0.01 .. 60 s; the run starts at the first stamp (the
+        // initial state) and processes the 5999 after it: 6000 rows plus the header.
         let sol = std::fs::read_to_string(out.join("solution.csv")).unwrap();
-        assert_eq!(sol.lines().count(), 1 + 6001);
+        assert_eq!(sol.lines().count(), 1 + 6000);
         let outages = std::fs::read_to_string(out.join("outages.csv")).unwrap();
         assert_eq!(
             outages.lines().next().unwrap(),
