@@ -187,3 +187,27 @@ fn rts_and_gtsam_smoothers_are_at_least_as_accurate_as_the_filter() {
         s.pos_ned
     );
 }
+
+#[test]
+fn both_stochastic_models_run_on_the_same_high_grade_data() {
+    // Paper Fig. 5-6 compares error models on the same data. Measured here (200 s, reference
+    // IMU data): attitude RMS norm EKF i300 model 0.022 deg vs ISA-100C model 0.037 deg,
+    // GTSAM 0.029 vs 0.033 deg: the looser model is not worse on this short run, where yaw
+    // is limited by observability rather than by the sensor. So this test asserts only what
+    // must hold for either model: RTK-level position and sub-0.1 deg attitude.
+    let (cfg, d) = sim(200.0);
+    let hi = repo_profile("novatel-isa-100c").unwrap();
+    let imu = corrupt(&d.ideal, &hi, 31).unwrap();
+    for m in [model("hguide-i300"), ImuStochastic::from_profile(&hi)] {
+        let e = ekf_stats(&d, &imu, m, cfg.lever_arm, false);
+        let s = smoother_stats(&d, &imu, SmootherConfig::new(m, cfg.lever_arm));
+        println!("EKF {:?}\nGTSAM {:?}", e.rms, s.rms);
+        for st in [e, s] {
+            assert!(
+                pos_norm(&st.rms) < 0.05 && att_norm(&st.rms) < 0.1,
+                "{:?}",
+                st.rms
+            );
+        }
+    }
+}
