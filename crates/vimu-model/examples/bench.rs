@@ -11,7 +11,14 @@ use vimu_model::{Config, Generator, TrainData, TrainOptions, generate, train};
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = PathBuf::from(std::env::args().nth(1).ok_or("usage: bench OUT")?);
     let profiles = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/profiles");
-    write_dataset(&out.join("data"), &SynthSpec::paper_pair(&profiles, 60.0)?, 2, 0, 1, 3)?;
+    write_dataset(
+        &out.join("data"),
+        &SynthSpec::paper_pair(&profiles, 60.0)?,
+        2,
+        0,
+        1,
+        3,
+    )?;
     let data = TrainData::load(&out.join("data"))?;
     let mut cfg = Config::default();
     cfg.train.epochs = 2;
