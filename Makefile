@@ -7,7 +7,7 @@ setup:
 	@bash scripts/setup.sh
 
 demo: setup
-	$(CARGO) run --release -- demo
+	$(CARGO) run --release -- paper --quick --out runs/paper
 
 test: setup
 	$(CARGO) fmt --all --check

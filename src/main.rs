@@ -26,26 +26,37 @@ enum Command {
     Demo(cmd::demo::Args),
     /// Simulate sequences (MuJoCo car or multirotor, paired IMUs, GNSS, truth) from a scenario or a suite.
     Simulate(cmd::simulate::Args),
-    /// GNSS/INS navigation (EKF, RTS, GTSAM smoother) of a sequence or a recording.
-    Nav(cmd::nav::Args),
     /// Train the diffusion model (or a baseline) on paired sequences.
     Train(cmd::train::Args),
     /// Write the virtual IMU of a sequence with a trained model.
     Generate(cmd::generate::Args),
     /// Evaluate virtual IMU data (`eval imu`) or navigation (`eval nav`).
     Eval(cmd::eval::Args),
+    /// GNSS/INS navigation (EKF, RTS, GTSAM smoother) of a sequence or a recording.
+    Nav(cmd::nav::Args),
+    /// The paper's experiment end to end: simulate, train, generate, evaluate, report.
+    Paper(cmd::paper::Args),
 }
 
 fn main() -> Result<()> {
-    let cli = Cli::parse();
-    match cli.command {
+    dispatch(Cli::parse().command)
+}
+
+/// Runs a vimu command line in this process; `vimu paper` runs its stages this way.
+pub(crate) fn run_cli<'a>(args: impl IntoIterator<Item = &'a str>) -> Result<()> {
+    dispatch(Cli::try_parse_from(args)?.command)
+}
+
+fn dispatch(command: Command) -> Result<()> {
+    match command {
         Command::Allan(a) => cmd::allan::run(a),
         Command::Convert(a) => cmd::convert::run(a),
         Command::Demo(a) => cmd::demo::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
-        Command::Nav(a) => cmd::nav::run(a),
         Command::Train(a) => cmd::train::run(a),
         Command::Generate(a) => cmd::generate::run(a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::Nav(a) => cmd::nav::run(a),
+        Command::Paper(a) => cmd::paper::run(a),
     }
 }

@@ -4,5 +4,6 @@ pub mod demo;
 pub mod eval;
 pub mod generate;
 pub mod nav;
+pub mod paper;
 pub mod simulate;
 pub mod train;

@@ -153,7 +153,7 @@ impl PaperConfig {
                 self.nav.smoother_mode
             ));
         }
-        if !(self.figures.window_length > 0.0) {
+        if self.figures.window_length.is_nan() || self.figures.window_length <= 0.0 {
             return Err("figures.window_length must be positive".into());
         }
         Ok(())

@@ -103,6 +103,16 @@ impl Manifest {
         Ok(r)
     }
 
+    /// Records a stage that an earlier, resumed run already did.
+    pub fn kept(&mut self, name: &str) -> Result<(), PaperError> {
+        self.stages.push(StageRecord {
+            name: name.into(),
+            seconds: 0.0,
+            status: "kept from an earlier run".into(),
+        });
+        self.write()
+    }
+
     pub fn finish(&mut self) -> Result<(), PaperError> {
         self.finished_utc = Some(utc_string(SystemTime::now()));
         self.write()

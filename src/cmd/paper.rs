@@ -1,0 +1,459 @@
+//! `vimu paper`: the paper's experiment from one configuration. Each stage is one of vimu's
+//! own subcommands, run in this process exactly as a user would type it, so the pipeline and
+//! the commands cannot drift apart; what they leave in the run folder is then gathered into
+//! Tables III and IV, the figures, the report page and the manifest.
+
+use anyhow::{Context, Result};
+use std::path::{Path, PathBuf};
+use vimu_paper::config::PaperConfig;
+use vimu_paper::manifest::{Manifest, Versions};
+use vimu_paper::{figures, report, tables, write_atomic};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The quick preset (the default): minutes on two CPU cores.
+    #[arg(long, conflicts_with = "full")]
+    quick: bool,
+    /// The paper's data volumes (Table II durations) and a wider model.
+    #[arg(long)]
+    full: bool,
+    /// A paper configuration (TOML) replacing the preset; `--print-config` shows the format.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Print the resolved configuration and stop.
+    #[arg(long)]
+    print_config: bool,
+    /// Run folder.
+    #[arg(long, default_value = "runs/paper")]
+    out: PathBuf,
+    /// Seed of the whole run (overrides the configuration's).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Fine-tune the pre-trained model on this paired data set (train/ and val/ sequences).
+    #[arg(long)]
+    finetune: Option<PathBuf>,
+    /// Keep the stages already done in --out (their marker files) instead of redoing them.
+    #[arg(long)]
+    resume: bool,
+}
+
+/// The IMU streams and stochastic models of Table IV, per solver: raw data under both models
+/// (the baseline and the paper's Fig. 5-6 comparison), virtual data under both, and the
+/// reference IMU under its own model as the upper bound.
+const NAV_RUNS: [(&str, &str); 5] = [
+    ("lowcost", "lowcost"),
+    ("lowcost", "reference"),
+    ("virtual", "lowcost"),
+    ("virtual", "reference"),
+    ("reference", "reference"),
+];
+
+struct Stages<'a> {
+    manifest: Manifest,
+    run: &'a Path,
+    resume: bool,
+}
+
+impl Stages<'_> {
+    /// Runs one stage unless `--resume` finds it done; marks it done on success.
+    fn stage(&mut self, name: &str, f: impl FnOnce() -> Result<()>) -> Result<()> {
+        let marker = self.run.join(".stages").join(name);
+        if self.resume && marker.exists() {
+            eprintln!("== {name}: done in an earlier run, kept");
+            return Ok(self.manifest.kept(name)?);
+        }
+        eprintln!("== {name}");
+        self.manifest
+            .stage(name, f)?
+            .with_context(|| format!("stage {name}"))?;
+        write_atomic(&marker, b"done\n")?;
+        Ok(())
+    }
+}
+
+fn vimu(args: &[&str]) -> Result<()> {
+    crate::run_cli(std::iter::once("vimu").chain(args.iter().copied()))
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap_or_default()
+}
+
+fn git_commit() -> String {
+    let head = std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .output();
+    let dirty = std::process::Command::new("git")
+        .args(["status", "--porcelain", "--untracked-files=no"])
+        .output();
+    match (head, dirty) {
+        (Ok(h), Ok(d)) if h.status.success() => {
+            let c = String::from_utf8_lossy(&h.stdout).trim().to_string();
+            if d.stdout.is_empty() {
+                c
+            } else {
+                format!("{c}+uncommitted")
+            }
+        }
+        _ => "unknown (not run from a git checkout)".into(),
+    }
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let mut cfg = match &a.config {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            PaperConfig::from_toml(&text, &p.display().to_string())?
+        }
+        None if a.full => PaperConfig::full(),
+        None => PaperConfig::quick(),
+    };
+    if let Some(seed) = a.seed {
+        cfg.seed = seed;
+    }
+    if let Some(d) = &a.finetune {
+        let epochs = cfg.finetune.as_ref().map_or(10, |f| f.epochs);
+        cfg.finetune = Some(vimu_paper::config::FinetuneConfig {
+            data: d.clone(),
+            epochs,
+        });
+    }
+    if a.print_config {
+        print!("{}", cfg.to_toml());
+        return Ok(());
+    }
+    let run = a.out.as_path();
+    std::fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
+    let seed = cfg.seed;
+    let seed_sim = seed;
+    let seed_train = seed.wrapping_add(1);
+    let seed_generate = seed.wrapping_add(2);
+    let mut seeds = toml::Table::new();
+    for (k, v) in [
+        ("simulate", seed_sim),
+        ("train", seed_train),
+        ("generate", seed_generate),
+    ] {
+        seeds.insert(k.into(), toml::Value::Integer(v as i64));
+    }
+    let versions = Versions {
+        vimu: env!("CARGO_PKG_VERSION").into(),
+        git_commit: git_commit(),
+        libtorch: "2.13.0".into(),
+        mujoco: "3.17.0".into(),
+        gtsam: "4.3.0".into(),
+    };
+    let config_value = toml::Value::try_from(&cfg).context("configuration")?;
+    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    let mut st = Stages {
+        manifest: Manifest::new(&run.join("manifest.toml"), command, versions, config_value, seeds),
+        run,
+        resume: a.resume,
+    };
+    write_atomic(&run.join("config.toml"), cfg.to_toml().as_bytes())?;
+    let model_cfg = run.join("model.toml");
+    write_atomic(&model_cfg, toml::to_string_pretty(&cfg.model)?.as_bytes())?;
+
+    let data = run.join("data");
+    let scale = cfg.data.scale.to_string();
+    let variants = cfg.data.variants.to_string();
+    let seed_sim = seed_sim.to_string();
+    st.stage("simulate", || {
+        vimu(&[
+            "simulate",
+            "--suite",
+            &cfg.data.suite,
+            "--scale",
+            &scale,
+            "--variants",
+            &variants,
+            "--seed",
+            &seed_sim,
+            "--out",
+            s(&data),
+        ])
+    })?;
+
+    let pretrained = run.join("model");
+    let seed_train = seed_train.to_string();
+    st.stage("train", || {
+        vimu(&[
+            "train",
+            "--data",
+            s(&data),
+            "--config",
+            s(&model_cfg),
+            "--out",
+            s(&pretrained),
+            "--seed",
+            &seed_train,
+        ])
+    })?;
+    let model = match &cfg.finetune {
+        None => pretrained.clone(),
+        Some(f) => {
+            let tuned = run.join("model-finetuned");
+            let epochs = f.epochs.to_string();
+            st.stage("finetune", || {
+                vimu(&[
+                    "train",
+                    "--data",
+                    s(&f.data),
+                    "--config",
+                    s(&model_cfg),
+                    "--init",
+                    s(&pretrained),
+                    "--out",
+                    s(&tuned),
+                    "--epochs",
+                    &epochs,
+                    "--seed",
+                    &seed_train,
+                ])
+            })?;
+            tuned
+        }
+    };
+
+    let tests = vimu_io::sequence::list_sequences(data.join("test"))?;
+    let test = tests
+        .first()
+        .context("the simulated suite has no test sequence")?
+        .clone();
+    let name = test
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or("test")
+        .to_string();
+    let virtual_imu = run.join("virtual").join(format!("{name}.csv"));
+    let (steps, samples, seed_gen) = (
+        cfg.generate.steps.to_string(),
+        cfg.generate.samples.to_string(),
+        seed_generate.to_string(),
+    );
+    st.stage("generate", || {
+        vimu(&[
+            "generate",
+            "--model",
+            s(&model),
+            "--sequence",
+            s(&test),
+            "--out",
+            s(&virtual_imu),
+            "--sampler",
+            &cfg.generate.sampler,
+            "--steps",
+            &steps,
+            "--samples",
+            &samples,
+            "--seed",
+            &seed_gen,
+        ])
+    })?;
+
+    let eval_imu = run.join("eval_imu");
+    st.stage("eval-imu", || {
+        vimu(&[
+            "eval",
+            "imu",
+            "--sequence",
+            s(&test),
+            "--virtual",
+            s(&virtual_imu),
+            "--out",
+            s(&eval_imu),
+        ])
+    })?;
+
+    let nav_dir = run.join("nav");
+    let mut nav_runs = Vec::new();
+    for solver in &cfg.nav.solvers {
+        for (imu, model_kind) in NAV_RUNS {
+            let key = format!("{imu}/{solver}/{model_kind}");
+            let out = nav_dir.join(key.replace('/', "__"));
+            let imu_arg = if imu == "virtual" {
+                s(&virtual_imu).to_string()
+            } else {
+                imu.to_string()
+            };
+            st.stage(&format!("nav {key}"), || {
+                vimu(&[
+                    "nav",
+                    "--sequence",
+                    s(&test),
+                    "--imu",
+                    &imu_arg,
+                    "--solver",
+                    solver,
+                    "--error-model",
+                    model_kind,
+                    "--smoother-mode",
+                    &cfg.nav.smoother_mode,
+                    "--out",
+                    s(&out),
+                ])
+            })?;
+            nav_runs.push((key, out));
+        }
+    }
+
+    // The report is always rebuilt: it is cheap, and a resumed run must show what is on disk.
+    st.resume = false;
+    st.stage("report", || {
+        gather(run, &cfg, &test, &virtual_imu, &eval_imu, &nav_runs)
+    })?;
+    st.manifest.finish()?;
+    println!("{}", std::fs::read_to_string(run.join("table3.md"))?);
+    println!("{}", std::fs::read_to_string(run.join("table4.md"))?);
+    println!("Report: {}", run.join("report.md").display());
+    Ok(())
+}
+
+/// Tables, figures and the report page from the stages' files.
+fn gather(
+    run: &Path,
+    cfg: &PaperConfig,
+    test: &Path,
+    virtual_imu: &Path,
+    eval_imu: &Path,
+    nav_runs: &[(String, PathBuf)],
+) -> Result<()> {
+    let t3 = tables::table3_from_json(&tables::read_json(&eval_imu.join("imu_rmse.json"))?)?;
+    let t3_md = tables::table3_markdown(&t3);
+    write_atomic(
+        &run.join("table3.json"),
+        serde_json::to_string_pretty(&tables::table3_json(&t3))?.as_bytes(),
+    )?;
+    write_atomic(&run.join("table3.md"), t3_md.as_bytes())?;
+
+    let mut t4 = tables::Table4::new();
+    for (key, dir) in nav_runs {
+        let m = dir.join("metrics.json");
+        t4.insert(
+            key.clone(),
+            tables::stats_from_json(&tables::read_json(&m)?, &m.display().to_string())?,
+        );
+    }
+    let t4_md = tables::table4_markdown(&t4);
+    write_atomic(
+        &run.join("table4.json"),
+        serde_json::to_string_pretty(&tables::table4_json(&t4))?.as_bytes(),
+    )?;
+    write_atomic(&run.join("table4.md"), t4_md.as_bytes())?;
+
+    let seq = vimu_io::Sequence::open(test)?;
+    let rates = |role| -> Result<Vec<vimu_core::RateSample>> {
+        Ok(seq
+            .read_imu(role)?
+            .with_context(|| format!("{} has no {role:?} IMU", test.display()))?
+            .to_rates())
+    };
+    let raw = rates(vimu_io::ImuRole::Lowcost)?;
+    let reference = rates(vimu_io::ImuRole::Reference)?;
+    let virt = vimu_io::read_imu(virtual_imu)?.to_rates();
+    let truth = seq
+        .read_truth()?
+        .with_context(|| format!("{} has no truth", test.display()))?;
+    let fig_dir = run.join("figures");
+    std::fs::create_dir_all(&fig_dir)?;
+    let streams: Vec<(&str, &[vimu_core::RateSample])> = vec![
+        ("raw (low-cost)", &raw),
+        ("reference", &reference),
+        ("virtual", &virt),
+    ];
+    let mid = raw.get(raw.len() / 2).map_or(0.0, |x| x.t);
+    figures::imu_traces(&fig_dir, &streams, mid, cfg.figures.window_length)?;
+    figures::allan_curves(&fig_dir, &streams, seq.meta.rate_hz)?;
+
+    // Figs. 4-6 with the first solver: raw under the low-cost model, virtual under both.
+    let solver = &cfg.nav.solvers[0];
+    let mut sols = Vec::new();
+    let mut errs = Vec::new();
+    for (imu, m) in [
+        ("lowcost", "lowcost"),
+        ("virtual", "lowcost"),
+        ("virtual", "reference"),
+        ("reference", "reference"),
+    ] {
+        let key = format!("{imu}/{solver}/{m}");
+        if let Some((_, dir)) = nav_runs.iter().find(|(k, _)| *k == key) {
+            let sol = vimu_nav::read_solution(&dir.join("solution.csv"))?;
+            errs.push((
+                key.clone(),
+                vimu_nav::ErrorSeries::compute(&sol, &truth, f64::NEG_INFINITY)?,
+            ));
+            sols.push((key, sol));
+        }
+    }
+    figures::error_series(&fig_dir, &errs)?;
+    figures::trajectories(&fig_dir, &truth, &sols)?;
+    figures::error_cdfs(&fig_dir, &errs)?;
+
+    let figs: Vec<(String, String)> = [
+        (
+            "fig3_imu_traces",
+            "Fig. 3: IMU data over a short window: raw low-cost, reference and virtual",
+        ),
+        (
+            "fig4_errors",
+            "Fig. 4: E, N, U position and yaw, pitch, roll errors",
+        ),
+        (
+            "fig5_trajectories",
+            "Fig. 5: trajectories under the two stochastic models",
+        ),
+        ("fig6_cdfs", "Fig. 6: error CDFs"),
+        (
+            "allan_curves",
+            "Allan deviations of raw, reference and virtual data",
+        ),
+    ]
+    .iter()
+    .map(|(f, c)| (format!("figures/{f}.png"), c.to_string()))
+    .collect();
+    let verdict_imu = {
+        let better = t3.iter().filter(|(_, r)| r.virtual_ < r.raw).count();
+        format!("Virtual data have a lower RMSE than raw data on {better} of 6 axes (Table III).")
+    };
+    let mut notes = vec![verdict_imu];
+    for solver in &cfg.nav.solvers {
+        if let (Some(b), Some(v)) = (
+            t4.get(&format!("lowcost/{solver}/lowcost")),
+            t4.get(&format!("virtual/{solver}/reference")),
+        ) {
+            let p = 100.0 * vimu_nav::improvement(&b.rms[..3], &v.rms[..3]);
+            let at = 100.0 * vimu_nav::improvement(&b.rms[3..], &v.rms[3..]);
+            notes.push(format!(
+                "{solver}: virtual data under the high-grade model against raw data under the low-cost model: \
+                 RMS position improvement {p:.1} %, attitude {at:.1} % (negative: virtual is worse)."
+            ));
+        }
+    }
+    notes.push(
+        "Same seed, same machine: the same tables. Another machine may differ in the last digits of the \
+         model's numbers (libtorch's CPU kernels and thread count change float summation order); the \
+         simulated data and the navigation of raw and reference data do not depend on the machine."
+            .into(),
+    );
+    let summary = format!(
+        "Run folder `{}`: suite `{}` at scale {}, seed {}, test sequence `{}`; see `manifest.toml` for the \
+         resolved configuration, versions and stage timings.",
+        run.display(),
+        cfg.data.suite,
+        cfg.data.scale,
+        cfg.seed,
+        test.file_name().and_then(|n| n.to_str()).unwrap_or("")
+    );
+    report::write(
+        run,
+        &report::ReportInput {
+            title: "vimu: the paper's experiment",
+            summary: &summary,
+            table3_md: &t3_md,
+            table4_md: &t4_md,
+            figures: &figs,
+            notes: &notes,
+        },
+    )?;
+    Ok(())
+}

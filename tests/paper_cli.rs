@@ -1,0 +1,154 @@
+//! End-to-end: `vimu paper` at a tiny scale runs every stage, and every table and figure it
+//! promises exists and holds finite numbers.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn vimu() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_vimu"))
+}
+
+const TINY: &str = r#"seed = 3
+[data]
+suite = "smartpnt-like"
+scale = 0.005
+variants = 1
+[model.net]
+channels = 8
+[model.data]
+window = 200
+stride = 100
+[model.train]
+epochs = 1
+[generate]
+sampler = "ddim"
+steps = 2
+samples = 1
+[nav]
+solvers = ["ekf", "smoother"]
+smoother_mode = "batch"
+[figures]
+window_length = 0.2
+"#;
+
+fn all_finite(v: &serde_json::Value, path: &str) -> usize {
+    match v {
+        serde_json::Value::Number(n) => {
+            let x = n.as_f64().unwrap();
+            assert!(x.is_finite(), "{path} = {x}");
+            1
+        }
+        serde_json::Value::Object(m) => m.iter().map(|(k, x)| all_finite(x, &format!("{path}.{k}"))).sum(),
+        serde_json::Value::Array(a) => a.iter().map(|x| all_finite(x, path)).sum(),
+        serde_json::Value::Null => panic!("{path} is null"),
+        _ => 0,
+    }
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+#[test]
+fn tiny_paper_run_writes_every_table_and_figure() {
+    let run = std::env::temp_dir().join(format!("vimu-paper-e2e-{}", std::process::id()));
+    let cfg = run.with_extension("toml");
+    std::fs::write(&cfg, TINY).unwrap();
+    let out = vimu()
+        .args(["paper", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("| Item |") && stdout.contains("| Statistics |"),
+        "both tables printed: {stdout}"
+    );
+
+    let t3 = json(&run.join("table3.json"));
+    assert_eq!(
+        all_finite(&t3, "table3"),
+        18,
+        "six axes of raw, virtual, improvement"
+    );
+    let t4 = json(&run.join("table4.json"));
+    let keys: Vec<&String> = t4.as_object().unwrap().keys().collect();
+    assert_eq!(keys.len(), 10, "five runs for each of two solvers: {keys:?}");
+    for k in [
+        "lowcost/ekf/lowcost",
+        "virtual/smoother/reference",
+        "reference/ekf/reference",
+    ] {
+        assert!(t4.get(k).is_some(), "{k} missing from {keys:?}");
+    }
+    assert_eq!(all_finite(&t4, "table4"), 10 * 18);
+    for f in [
+        "table3.md",
+        "table4.md",
+        "report.md",
+        "manifest.toml",
+        "config.toml",
+    ] {
+        assert!(run.join(f).is_file(), "{f}");
+    }
+    let figures: PathBuf = run.join("figures");
+    for f in [
+        "fig3_imu_traces",
+        "fig4_errors",
+        "fig5_trajectories",
+        "fig6_cdfs",
+        "allan_curves",
+    ] {
+        for ext in ["png", "svg"] {
+            let p = figures.join(format!("{f}.{ext}"));
+            assert!(
+                std::fs::metadata(&p).map(|m| m.len() > 1000).unwrap_or(false),
+                "{}",
+                p.display()
+            );
+        }
+    }
+    let manifest: toml::Table = std::fs::read_to_string(run.join("manifest.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let stages = manifest["stages"].as_array().unwrap();
+    assert!(
+        stages.iter().all(|s| s["status"].as_str() == Some("done")),
+        "{stages:?}"
+    );
+    assert!(manifest.get("finished_utc").is_some());
+
+    // --resume keeps every stage but the report, which it rebuilds to the same tables.
+    let again = vimu()
+        .args(["paper", "--resume", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    assert_eq!(json(&run.join("table4.json")), t4);
+    let manifest: toml::Table = std::fs::read_to_string(run.join("manifest.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let kept = manifest["stages"].as_array().unwrap();
+    assert_eq!(kept.len(), stages.len());
+    let (last, earlier) = kept.split_last().unwrap();
+    assert!(
+        earlier
+            .iter()
+            .all(|s| s["status"].as_str() == Some("kept from an earlier run"))
+    );
+    assert_eq!(last["status"].as_str(), Some("done"));
+    std::fs::remove_dir_all(&run).unwrap();
+    std::fs::remove_file(&cfg).unwrap();
+}
