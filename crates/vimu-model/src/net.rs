@@ -245,7 +245,7 @@ impl UNet {
         let f = self.fuse.forward(&Tensor::cat(&[h1, z], 1));
         let d = self
             .dec2
-            .forward(&self.dec1.forward(&f, None, train), None, train);
+            .forward(&self.dec1.forward(&f, Some(&emb), train), Some(&emb), train);
         self.dec3.forward(&d) + self.inskip.forward(&input)
     }
 }
@@ -307,6 +307,33 @@ mod tests {
             + conv(c, 6, k)
             + conv(12, 6, 1);
         assert_eq!(parameter_count(&vs), expected);
+    }
+
+    #[test]
+    fn every_block_with_a_step_projection_uses_it() {
+        // dec1/dec2 once ignored the step embedding, leaving their projections untrained.
+        let vs = nn::VarStore::new(Device::Cpu);
+        let cfg = NetConfig {
+            channels: 8,
+            heads: 2,
+            depth: 1,
+            kernel: 3,
+        };
+        let net = UNet::new(&vs.root(), &cfg);
+        init_weights(&vs, 1);
+        let x = (Tensor::arange(2 * 6 * 16, (Kind::Float, Device::Cpu)) * 0.37)
+            .sin()
+            .view([2, 6, 16]);
+        let c = (&x * 1.3).cos();
+        let t = Tensor::from_slice(&[3i64, 70]);
+        net.forward(&x, &t, &c, true).square().sum(Kind::Float).backward();
+        let vars = vs.variables();
+        for blk in ["enc1", "enc2", "enc3", "dec1", "dec2"] {
+            let g = vars[&format!("{blk}.emb.weight")].grad();
+            assert!(g.defined(), "{blk}: the step embedding gets no gradient");
+            let n = g.abs().sum(Kind::Float).double_value(&[]);
+            assert!(n > 1e-6, "{blk}: step-embedding gradient {n}");
+        }
     }
 
     #[test]
