@@ -325,6 +325,19 @@ impl ErrorModel {
     /// Build the model for output at `rate_hz`, drawing this unit's deterministic errors and
     /// the processes' initial states from `seed`.
     pub fn new(profile: &SensorProfile, rate_hz: f64, seed: u64) -> Result<Self> {
+        Self::for_unit(profile, rate_hz, None, seed)
+    }
+
+    /// As [`ErrorModel::new`], but with the calibration residuals of the unit (scale factors,
+    /// misalignments, g-sensitivity) drawn from `unit_seed` when given: recordings that share it
+    /// come from the same physical unit, as the sequences of a real data set do, while the
+    /// turn-on biases and the noise processes still come from `seed`, one per power-on.
+    pub fn for_unit(
+        profile: &SensorProfile,
+        rate_hz: f64,
+        unit_seed: Option<u64>,
+        seed: u64,
+    ) -> Result<Self> {
         profile.validate()?;
         if !(rate_hz.is_finite() && rate_hz > 0.0) {
             return Err(AllanError::param(
@@ -333,19 +346,22 @@ impl ErrorModel {
             ));
         }
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut unit = unit_seed.map(ChaCha8Rng::seed_from_u64);
         let g = &profile.gyro;
         let a = &profile.accel;
+        // Without a unit seed every draw comes from `rng`, in this order.
         let gyro_bias = std::array::from_fn(|i| rate_from_deg_h(g.turn_on_bias_deg_h[i]) * normal(&mut rng));
         let gyro_matrix = draw_matrix(
-            &mut rng,
+            unit.as_mut().unwrap_or(&mut rng),
             g.scale_factor_ppm.map(|v| v * 1e-6),
             g.misalignment_mrad * 1e-3,
         );
         let gs = rate_from_deg_h(g.g_sensitivity_deg_h_per_g) / G0;
-        let g_sensitivity = std::array::from_fn(|_| std::array::from_fn(|_| gs * normal(&mut rng)));
+        let g_sensitivity =
+            std::array::from_fn(|_| std::array::from_fn(|_| gs * normal(unit.as_mut().unwrap_or(&mut rng))));
         let accel_bias = std::array::from_fn(|i| acc_from_mg(a.turn_on_bias_mg[i]) * normal(&mut rng));
         let accel_matrix = draw_matrix(
-            &mut rng,
+            unit.as_mut().unwrap_or(&mut rng),
             a.scale_factor_ppm.map(|v| v * 1e-6),
             a.misalignment_mrad * 1e-3,
         );
@@ -620,6 +636,22 @@ mod tests {
         let d = ErrorModel::new(&p, 100.0, 2).unwrap();
         let s = d.realization().gyro_matrix[0][0] - 1.0;
         assert!(s != 0.0 && s.abs() < 6e-3);
+    }
+
+    #[test]
+    fn a_unit_seed_fixes_the_calibration_residuals_and_not_the_turn_on_biases() {
+        let mut p = profile();
+        p.gyro.scale_factor_ppm = [1000.0; 3];
+        p.gyro.turn_on_bias_deg_h = [10.0; 3];
+        let r = |unit, seed| ErrorModel::for_unit(&p, 100.0, unit, seed).unwrap().realization().clone();
+        let (a, b, c) = (r(Some(7), 1), r(Some(7), 2), r(Some(8), 1));
+        assert_eq!(a.gyro_matrix, b.gyro_matrix);
+        assert_eq!(a.g_sensitivity, b.g_sensitivity);
+        assert_eq!(a.accel_matrix, b.accel_matrix);
+        assert_ne!(a.gyro_bias, b.gyro_bias);
+        assert_ne!(a.gyro_matrix, c.gyro_matrix);
+        // Same run seed, another unit: the turn-on biases are the run's.
+        assert_eq!(a.gyro_bias, c.gyro_bias);
     }
 
     #[test]

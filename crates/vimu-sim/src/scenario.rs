@@ -161,6 +161,11 @@ pub struct SensorSpec {
     pub mount: Option<MountSpec>,
     #[serde(default)]
     pub output: OutputKind,
+    /// Seed of the physical unit: its scale factors, misalignments and g-sensitivity. Sequences
+    /// that share it are recorded by the same unit (a suite gives each sensor role one unit);
+    /// turn-on biases and noise are drawn per sequence. Absent: from the scenario seed.
+    #[serde(default)]
+    pub unit_seed: Option<u64>,
 }
 
 /// GNSS receiver and antenna.

@@ -193,14 +193,14 @@ pub fn simulate_sequence(
     };
     let mut chains = [
         SensorChain {
-            model: ErrorModel::new(&lp, rate, derive_seed(sc.seed, STREAM_LOWCOST))
+            model: ErrorModel::for_unit(&lp, rate, low.unit_seed, derive_seed(sc.seed, STREAM_LOWCOST))
                 .map_err(perr(ctx.base.join(&low.profile)))?,
             writer: ImuWriter::create(out.join(LOWCOST_FILE), imu_kind(low.output))?,
             spec: low.clone(),
             profile_name: lname,
         },
         SensorChain {
-            model: ErrorModel::new(&rp, rate, derive_seed(sc.seed, STREAM_REFERENCE))
+            model: ErrorModel::for_unit(&rp, rate, refr.unit_seed, derive_seed(sc.seed, STREAM_REFERENCE))
                 .map_err(perr(ctx.base.join(&refr.profile)))?,
             writer: ImuWriter::create(out.join(REFERENCE_FILE), imu_kind(refr.output))?,
             spec: refr.clone(),

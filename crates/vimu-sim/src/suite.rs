@@ -176,6 +176,16 @@ impl SuiteSpec {
         let seq_seed = derive_seed(derive_seed(seed, name_hash), variant as u64);
         let route = generate_route(e, scale, seq_seed);
         let mut t = self.base.clone();
+        // One physical unit per sensor role across the whole suite (and its variants), as in a
+        // real data set: same calibration residuals, new turn-on biases every sequence.
+        if let Some(toml::Value::Array(sensors)) = t.get_mut("sensor") {
+            for (k, s) in sensors.iter_mut().enumerate() {
+                if let toml::Value::Table(s) = s {
+                    let unit = derive_seed(derive_seed(seed, 0x756e_6974), k as u64) >> 1;
+                    s.entry("unit_seed").or_insert(toml::Value::Integer(unit as i64));
+                }
+            }
+        }
         t.insert("name".into(), e.name.clone().into());
         t.insert("seed".into(), toml::Value::Integer((seq_seed >> 1) as i64));
         t.insert("duration_s".into(), (e.duration_s * scale).into());
