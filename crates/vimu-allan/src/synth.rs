@@ -643,7 +643,12 @@ mod tests {
         let mut p = profile();
         p.gyro.scale_factor_ppm = [1000.0; 3];
         p.gyro.turn_on_bias_deg_h = [10.0; 3];
-        let r = |unit, seed| ErrorModel::for_unit(&p, 100.0, unit, seed).unwrap().realization().clone();
+        let r = |unit, seed| {
+            ErrorModel::for_unit(&p, 100.0, unit, seed)
+                .unwrap()
+                .realization()
+                .clone()
+        };
         let (a, b, c) = (r(Some(7), 1), r(Some(7), 2), r(Some(8), 1));
         assert_eq!(a.gyro_matrix, b.gyro_matrix);
         assert_eq!(a.g_sensitivity, b.g_sensitivity);
