@@ -73,6 +73,11 @@ pub fn run(a: Args) -> Result<()> {
             "note: reference stamps differ from the low-cost stamps in some sequences; the reference was linearly interpolated onto the low-cost stamps"
         );
     }
+    if data.train.iter().chain(&data.val).any(|s| s.moved) {
+        eprintln!(
+            "note: the IMUs differ in mounting or lever arm; the reference was moved into the low-cost IMU's axes and site (the virtual IMU keeps the low-cost geometry)"
+        );
+    }
     let n: usize = data.train.iter().map(|s| s.len()).sum();
     eprintln!(
         "{} training sequences ({n} samples), {} validation sequences",

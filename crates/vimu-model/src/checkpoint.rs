@@ -16,7 +16,7 @@ use crate::error::{ModelError, Result};
 use crate::optim::{AdamW, save_vars};
 use crate::schedule::ScheduleParams;
 
-pub const FORMAT: &str = "vimu-model checkpoint 1";
+pub const FORMAT: &str = "vimu-model checkpoint 2";
 pub const META: &str = "checkpoint.json";
 pub const MODEL: &str = "model.safetensors";
 pub const EMA: &str = "ema.safetensors";
@@ -80,6 +80,11 @@ pub struct Checkpoint {
     pub format: String,
     pub config: Config,
     pub norm: Normalization,
+    /// Statistics of reference − low-cost when x₀ is the residual (`data.target = "residual"`).
+    pub residual_norm: Option<Normalization>,
+    /// L_smooth of the true low-cost error and L_integral of the raw low-cost signal on the
+    /// training windows (physical units): the divisors of `loss.normalize`.
+    pub physics_scale: [f64; 2],
     /// σ_b0 per axis, physical units.
     pub sigma_b0: [f64; 6],
     pub schedule: ScheduleParams,

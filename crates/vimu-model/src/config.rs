@@ -34,10 +34,26 @@ impl std::str::FromStr for Method {
     }
 }
 
+/// What the diffusion network outputs at step t.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Prediction {
+    /// The noise ε (the paper's Eq. 7, L_simple = ‖ε − ε̂‖²).
+    Eps,
+    /// The clean window x₀ (L_simple = ‖x₀ − x̂₀‖²); ε̂ follows from x_t and x̂₀. At high t
+    /// the network then learns E[x₀ | c], the deterministic regressor, so a sample cannot be
+    /// worse than it for lack of precision at low t, where ε̂ must otherwise be exact to
+    /// 1/√(1 − ᾱ_t) (≈ 30 at t = 0) times x₀'s tolerance.
+    #[default]
+    X0,
+}
+
 /// The network (Section III-C-1).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct NetConfig {
+    /// What the diffusion network outputs.
+    pub predicts: Prediction,
     /// Base width C: encoder widths C, 2C, 2C; step embedding C then 2C.
     pub channels: i64,
     /// Attention heads of the bottleneck (must divide 2C).
@@ -51,6 +67,7 @@ pub struct NetConfig {
 impl Default for NetConfig {
     fn default() -> Self {
         NetConfig {
+            predicts: Prediction::X0,
             channels: 32,
             heads: 4,
             depth: 1,
@@ -117,6 +134,11 @@ pub struct LossConfig {
     pub lambda_integral: f64,
     /// Physics losses are on for epochs > this (epochs count from 1).
     pub warmup_epochs: usize,
+    /// Divide each physics term by its value on the training data (L_smooth by that of the
+    /// true low-cost error, L_integral by that of the raw low-cost signal), so that λ = 1
+    /// weighs it like L_simple whatever the sensor's units and noise level. Off: the terms in
+    /// physical units (rad/s, m/s², rad) as Eq. (12)-(13) write them.
+    pub normalize: bool,
 }
 
 impl Default for LossConfig {
@@ -125,14 +147,31 @@ impl Default for LossConfig {
             lambda_smooth: 1.0,
             lambda_integral: 1.0,
             warmup_epochs: 10,
+            normalize: false,
         }
     }
+}
+
+/// What the network generates (x₀ of the diffusion, the output of the deterministic baseline).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Target {
+    /// The residual reference − low-cost, normalized by its own statistics; the virtual IMU is
+    /// the low-cost signal plus the generated residual. The same model p(reference | c)
+    /// reparameterized: x₀ is then sensor error, not motion, so generation errors are on the
+    /// scale of that error instead of the scale of the motion.
+    #[default]
+    Residual,
+    /// The reference signal itself, normalized by its statistics (the paper's literal x₀).
+    Reference,
 }
 
 /// Windows and augmentation (Section IV-A).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DataConfig {
+    /// What x₀ is.
+    pub target: Target,
     /// Window length L (samples).
     pub window: usize,
     /// Training stride (samples).
@@ -144,6 +183,7 @@ pub struct DataConfig {
 impl Default for DataConfig {
     fn default() -> Self {
         DataConfig {
+            target: Target::Residual,
             window: 200,
             stride: 50,
             bias_offset: true,

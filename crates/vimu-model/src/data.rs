@@ -5,12 +5,20 @@
 //! interpolated onto the low-cost stamps (low-cost samples outside the reference's time span
 //! are dropped); [`PairedSequence::interpolated`] says when that happened. Increment files are
 //! read as mean rates over their intervals.
+//!
+//! Where the two IMUs sit at different places or orientations (the sequence's `meta.toml`
+//! says so), the reference is moved into the low-cost IMU's axes and site first (rigid body:
+//! ω rotated, f + ω̇ × Δr + ω × (ω × Δr), ω̇ from the reference gyro), so that the pair
+//! differs by sensor error only and the virtual IMU keeps the low-cost file's geometry: it
+//! drops into any filter configured for the raw file.
 
 use std::path::Path;
 
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 use tch::{Kind, Tensor};
 use vimu_core::RateSample;
+use vimu_core::attitude::Euler;
 use vimu_io::{ImuRole, Sequence};
 
 use crate::error::{ModelError, Result};
@@ -31,8 +39,53 @@ pub struct PairedSequence {
     pub target: Vec<[f64; 6]>,
     /// The reference was interpolated onto the low-cost stamps.
     pub interpolated: bool,
+    /// The reference was moved into the low-cost IMU's axes and site.
+    pub moved: bool,
     /// Median sample interval, s.
     pub dt: f64,
+}
+
+/// IMU axes to vehicle axes for a meta.toml mounting (roll, pitch, yaw of the IMU axes
+/// relative to the vehicle body frame), the convention of `vimu nav` and the simulator.
+fn mounting(rpy_deg: [f64; 3]) -> Matrix3<f64> {
+    Euler::from_degrees(rpy_deg[0], rpy_deg[1], rpy_deg[2]).to_dcm()
+}
+
+fn arm_difference(to: [f64; 3], from: [f64; 3]) -> Vector3<f64> {
+    Vector3::from(to) - Vector3::from(from)
+}
+
+/// Rates of a rigid-body IMU with axes `c_from` (IMU to vehicle) moved to axes `c_to` and to a
+/// site `dr` away (vehicle frame): ω' = C_toᵀ C_from ω, f' = C_toᵀ (C_from f + ω̇ × dr + ω × (ω ×
+/// dr)) with ω, ω̇ in vehicle axes and ω̇ from central differences of ω (one-sided at the ends).
+/// Exact for a rigid body with ω the inertial angular rate, which an IMU gyro measures.
+pub fn to_site(
+    times: &[f64],
+    rows: &[[f64; 6]],
+    c_from: &Matrix3<f64>,
+    c_to: &Matrix3<f64>,
+    dr: Vector3<f64>,
+) -> Vec<[f64; 6]> {
+    let n = rows.len();
+    let w: Vec<Vector3<f64>> = rows
+        .iter()
+        .map(|r| c_from * Vector3::new(r[0], r[1], r[2]))
+        .collect();
+    (0..n)
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+            let wdot = if b > a {
+                (w[b] - w[a]) / (times[b] - times[a])
+            } else {
+                Vector3::zeros()
+            };
+            let f = c_from * Vector3::new(rows[k][3], rows[k][4], rows[k][5])
+                + wdot.cross(&dr)
+                + w[k].cross(&w[k].cross(&dr));
+            let (wo, fo) = (c_to.transpose() * w[k], c_to.transpose() * f);
+            [wo.x, wo.y, wo.z, fo.x, fo.y, fo.z]
+        })
+        .collect()
 }
 
 /// Median of successive stamp differences.
@@ -88,8 +141,16 @@ impl PairedSequence {
             .read_imu(ImuRole::Reference)?
             .ok_or_else(|| ModelError::file(dir, "the sequence has no reference IMU (role reference)"))?
             .to_rates();
+        let geometry = |r: ImuRole| {
+            seq.imu_entry(r)
+                .map(|e| (e.mounting_rpy_deg, e.lever_arm_m, e.time_offset_s))
+                .unwrap_or_default()
+        };
+        let (l_rpy, l_arm, l_off) = geometry(ImuRole::Lowcost);
+        let (r_rpy, r_arm, r_off) = geometry(ImuRole::Reference);
         let lt: Vec<f64> = low.iter().map(|s| s.t).collect();
-        let rt: Vec<f64> = refr.iter().map(|s| s.t).collect();
+        // The reference's stamps on the low-cost file's time scale.
+        let rt: Vec<f64> = refr.iter().map(|s| s.t + r_off - l_off).collect();
         let rrows: Vec<[f64; 6]> = refr.iter().map(row).collect();
         let same = lt.len() == rt.len() && lt.iter().zip(&rt).all(|(a, b)| (a - b).abs() <= 1e-9);
         let (times, cond, target, interpolated) = if same {
@@ -106,6 +167,18 @@ impl PairedSequence {
                 "the low-cost and reference IMUs share fewer than 2 samples in time",
             ));
         }
+        let moved = l_rpy != r_rpy || l_arm != r_arm;
+        let target = if moved {
+            to_site(
+                &times,
+                &target,
+                &mounting(r_rpy),
+                &mounting(l_rpy),
+                arm_difference(l_arm, r_arm),
+            )
+        } else {
+            target
+        };
         let dt = median_dt(&times);
         Ok(PairedSequence {
             name: seq.meta.name.clone(),
@@ -113,6 +186,7 @@ impl PairedSequence {
             cond,
             target,
             interpolated,
+            moved,
             dt,
         })
     }
@@ -156,14 +230,25 @@ pub struct Normalization {
 }
 
 impl Normalization {
+    /// Statistics of the training targets (the reference IMU).
     pub fn fit(seqs: &[PairedSequence]) -> Result<Self> {
+        Self::fit_rows(seqs, |s, k| s.target[k])
+    }
+
+    /// Statistics of the residual reference − low-cost (the `residual` target).
+    pub fn fit_residual(seqs: &[PairedSequence]) -> Result<Self> {
+        Self::fit_rows(seqs, |s, k| residual_row(&s.cond[k], &s.target[k]))
+    }
+
+    fn fit_rows(seqs: &[PairedSequence], row: impl Fn(&PairedSequence, usize) -> [f64; 6]) -> Result<Self> {
         let n: usize = seqs.iter().map(|s| s.len()).sum();
         if n < 2 {
             return Err(ModelError::Data("fewer than 2 training samples".into()));
         }
         let mut mean = [0.0; 6];
         for s in seqs {
-            for r in &s.target {
+            for k in 0..s.len() {
+                let r = row(s, k);
                 for c in 0..6 {
                     mean[c] += r[c];
                 }
@@ -172,14 +257,15 @@ impl Normalization {
         mean = mean.map(|m| m / n as f64);
         let mut var = [0.0; 6];
         for s in seqs {
-            for r in &s.target {
+            for k in 0..s.len() {
+                let r = row(s, k);
                 for c in 0..6 {
                     var[c] += (r[c] - mean[c]).powi(2);
                 }
             }
         }
-        // A channel that never moves (a simulator at rest) would divide by zero: floor the
-        // std at a tiny positive value in its own units.
+        // A channel that never moves (a simulator at rest, identical sensors) would divide by
+        // zero: floor the std at a tiny positive value in its own units.
         let std = var.map(|v| (v / (n - 1) as f64).sqrt().max(1e-9));
         Ok(Normalization { mean, std })
     }
@@ -202,6 +288,11 @@ impl Normalization {
             .to_device(device);
         (m, s)
     }
+}
+
+/// reference − low-cost.
+pub fn residual_row(cond: &[f64; 6], target: &[f64; 6]) -> [f64; 6] {
+    std::array::from_fn(|c| target[c] - cond[c])
 }
 
 /// σ_b0 per axis: the standard deviation over training windows of the per-window mean of
@@ -229,8 +320,42 @@ pub fn sigma_b0(seqs: &[PairedSequence], window: usize, stride: usize) -> [f64; 
     })
 }
 
-/// RMS of (low-cost − reference) per axis in normalized units: the condition's noise level
-/// relative to the signal, used by the `allan_scaled` schedule when no profile is given.
+/// The physics terms on the training windows (physical units): [L_smooth of the true bias
+/// b = low-cost − reference, L_integral of the raw low-cost gyro], Eq. (12)-(13) as in training.
+pub fn physics_scale(seqs: &[PairedSequence], window: usize, dt: f64) -> [f64; 2] {
+    let norm3 = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + 1e-12).sqrt();
+    let (mut smooth, mut integ, mut n) = (0.0, 0.0, 0usize);
+    for s in seqs {
+        for st in s.window_starts(window, window) {
+            let b: Vec<[f64; 6]> = (st..st + window)
+                .map(|k| residual_row(&s.target[k], &s.cond[k]))
+                .collect();
+            let mut sm = 0.0;
+            for k in 0..window - 1 {
+                let d: [f64; 6] = std::array::from_fn(|c| b[k + 1][c] - b[k][c]);
+                sm += norm3([d[0], d[1], d[2]]) + norm3([d[3], d[4], d[5]]);
+            }
+            let mut cum = [0.0; 3];
+            let mut it = 0.0;
+            for r in &b {
+                for c in 0..3 {
+                    cum[c] += r[c] * dt;
+                }
+                it += norm3(cum);
+            }
+            smooth += sm / (window - 1) as f64;
+            integ += it / window as f64;
+            n += 1;
+        }
+    }
+    if n == 0 {
+        return [1.0, 1.0];
+    }
+    [smooth / n as f64, integ / n as f64].map(|v| if v > 0.0 { v } else { 1.0 })
+}
+
+/// RMS of (low-cost − reference) per axis in the units of `norm`: the condition's noise level
+/// relative to the scale of x₀, used by the `allan_scaled` schedule when no profile is given.
 pub fn noise_levels(seqs: &[PairedSequence], norm: &Normalization) -> [f64; 6] {
     let mut s2 = [0.0; 6];
     let mut n = 0usize;
@@ -258,7 +383,7 @@ pub fn rows_tensor(rows: &[[f64; 6]], norm: &Normalization) -> Tensor {
     Tensor::from_slice(&flat).view([1, 6, len])
 }
 
-/// All training windows, normalized: condition and target (N, 6, L).
+/// All training windows, normalized: condition and x₀ (N, 6, L).
 #[derive(Debug)]
 pub struct WindowSet {
     pub cond: Tensor,
@@ -266,9 +391,12 @@ pub struct WindowSet {
 }
 
 impl WindowSet {
+    /// Conditions normalized by `norm`; x₀ is the reference normalized by `norm`, or, with
+    /// `residual`, reference − low-cost normalized by those statistics.
     pub fn build(
         seqs: &[PairedSequence],
         norm: &Normalization,
+        residual: Option<&Normalization>,
         window: usize,
         stride: usize,
     ) -> Result<Self> {
@@ -276,8 +404,15 @@ impl WindowSet {
         let mut t = Vec::new();
         for s in seqs {
             for st in s.window_starts(window, stride) {
-                c.push(rows_tensor(&s.cond[st..st + window], norm));
-                t.push(rows_tensor(&s.target[st..st + window], norm));
+                let (cw, tw) = (&s.cond[st..st + window], &s.target[st..st + window]);
+                c.push(rows_tensor(cw, norm));
+                t.push(match residual {
+                    None => rows_tensor(tw, norm),
+                    Some(r) => {
+                        let res: Vec<[f64; 6]> = cw.iter().zip(tw).map(|(a, b)| residual_row(a, b)).collect();
+                        rows_tensor(&res, r)
+                    }
+                });
             }
         }
         if c.is_empty() {
@@ -344,12 +479,45 @@ mod tests {
             cond,
             target,
             interpolated: false,
+            moved: false,
             dt: 1.0,
         };
         let got = sigma_b0(&[s], 10, 10);
         let mu = offsets.iter().sum::<f64>() / 4.0;
         let want = (offsets.iter().map(|o| (o - mu).powi(2)).sum::<f64>() / 3.0).sqrt();
         assert!((got[0] - want).abs() < 1e-12, "{got:?} vs {want}");
+    }
+
+    #[test]
+    fn moving_a_rigid_body_imu_adds_the_lever_arm_terms_and_rotates_the_axes() {
+        // Spin-up about the vehicle z axis, ω = (0, 0, a t), seen by an IMU whose axes are the
+        // vehicle's, moved 1 m forward into an IMU yawed by 90 deg (its x axis = vehicle y).
+        // At the new site f_v = f + ω̇ × r + ω × (ω × r) = f + (0, a, 0) + (−ω², 0, 0).
+        let a = 0.7;
+        let times: Vec<f64> = (0..50).map(|k| k as f64 * 0.01).collect();
+        let rows: Vec<[f64; 6]> = times.iter().map(|&t| [0.0, 0.0, a * t, 0.1, 0.2, -9.8]).collect();
+        let c_to = mounting([0.0, 0.0, 90.0]);
+        let out = to_site(
+            &times,
+            &rows,
+            &Matrix3::identity(),
+            &c_to,
+            Vector3::new(1.0, 0.0, 0.0),
+        );
+        for (k, o) in out.iter().enumerate() {
+            let w = a * times[k];
+            let f_v = Vector3::new(0.1 - w * w, 0.2 + a, -9.8);
+            // Vehicle to the yawed IMU: x' = y_v, y' = −x_v.
+            let want = [0.0, 0.0, w, f_v.y, -f_v.x, f_v.z];
+            for c in 0..6 {
+                assert!(
+                    (o[c] - want[c]).abs() < 1e-12,
+                    "k {k} c {c}: {} vs {}",
+                    o[c],
+                    want[c]
+                );
+            }
+        }
     }
 
     #[test]

@@ -80,6 +80,7 @@ mod tests {
             cond,
             target,
             interpolated: false,
+            moved: false,
             dt: 1.0,
         };
         let w = fit_widths(&[s]);

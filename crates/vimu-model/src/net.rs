@@ -264,6 +264,7 @@ mod tests {
     fn shapes_round_trip_for_odd_and_even_lengths() {
         let vs = nn::VarStore::new(Device::Cpu);
         let cfg = NetConfig {
+            predicts: Default::default(),
             channels: 8,
             heads: 2,
             depth: 2,
@@ -314,6 +315,7 @@ mod tests {
         // dec1/dec2 once ignored the step embedding, leaving their projections untrained.
         let vs = nn::VarStore::new(Device::Cpu);
         let cfg = NetConfig {
+            predicts: Default::default(),
             channels: 8,
             heads: 2,
             depth: 1,

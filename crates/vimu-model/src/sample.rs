@@ -16,7 +16,7 @@ use vimu_core::{ImuSeries, RateSample};
 use vimu_io::{ImuKind, ImuRole, ImuWriter, Sequence};
 
 use crate::checkpoint::{self, Checkpoint};
-use crate::config::{Method, SampleConfig, Sampler};
+use crate::config::{Method, Prediction, SampleConfig, Sampler};
 use crate::data::{self, Normalization};
 use crate::error::{ModelError, Result};
 use crate::net::UNet;
@@ -74,13 +74,24 @@ impl Generator {
         &self.ckpt.norm
     }
 
+    /// ε̂(x_t, t, c), from the network's output in its parameterization.
     fn eps(&self, net: &UNet, x: &Tensor, t: usize, cond: &Tensor) -> Tensor {
         let b = x.size()[0];
         let tt = Tensor::full([b], t as i64, (Kind::Int64, self.device));
-        net.forward(x, &tt, cond, false)
+        let out = net.forward(x, &tt, cond, false);
+        match self.ckpt.config.net.predicts {
+            Prediction::Eps => out,
+            Prediction::X0 => {
+                let ab = self.schedule.alpha_bar()[t];
+                let sa = axis_tensor(ab.map(f64::sqrt), self.device);
+                let s1a = axis_tensor(ab.map(|a| (1.0 - a).sqrt()), self.device);
+                (x - sa * out) / s1a
+            }
+        }
     }
 
-    /// One sample per window of normalized conditions `cond` (B, 6, L); normalized output.
+    /// One sample per window of normalized conditions `cond` (B, 6, L); x₀ in normalized
+    /// units (the reference, or the residual with `residual_norm`).
     /// A low-pass run has no network and returns the condition unchanged (its filter runs on
     /// whole sequences in [`generate`]).
     pub fn sample_once(&self, cond: &Tensor, cfg: &SampleConfig, rng: &mut ChaCha8Rng) -> Tensor {
@@ -148,7 +159,13 @@ impl Generator {
                 (0..l as usize)
                     .map(|k| {
                         let z = std::array::from_fn(|c| flat[(w * 6 + c) * l as usize + k]);
-                        norm.invert(&z)
+                        match &self.ckpt.residual_norm {
+                            Some(r) => {
+                                let d = r.invert(&z);
+                                std::array::from_fn(|c| windows[w][k][c] + d[c])
+                            }
+                            None => norm.invert(&z),
+                        }
                     })
                     .collect()
             })

@@ -16,7 +16,7 @@ use rand_distr::StandardNormal;
 use tch::{Device, Kind, Tensor, nn::VarStore};
 
 use crate::checkpoint::{self, Checkpoint, EpochRecord, RngState, TrainState};
-use crate::config::{Config, Method, ScheduleKind};
+use crate::config::{Config, Method, Prediction, ScheduleKind, Target};
 use crate::data::{self, Normalization, PairedSequence, WindowSet};
 use crate::error::{ModelError, Result};
 use crate::net::{UNet, parameter_count};
@@ -115,6 +115,12 @@ fn load_profile_sigmas(cfg: &Config, rate_hz: f64) -> Result<Option<([f64; 6], [
 pub fn prepare(cfg: &Config, data: &TrainData) -> Result<Checkpoint> {
     cfg.validate()?;
     let norm = Normalization::fit(&data.train)?;
+    let residual_norm = match cfg.data.target {
+        Target::Residual => Some(Normalization::fit_residual(&data.train)?),
+        Target::Reference => None,
+    };
+    // The scale of x₀ per axis, against which the schedule measures each axis's noise.
+    let x0_norm = residual_norm.unwrap_or(norm);
     let dt = data::median_dt(&data.train[0].times);
     if !(dt.is_finite() && dt > 0.0) {
         return Err(ModelError::Data(
@@ -123,18 +129,20 @@ pub fn prepare(cfg: &Config, data: &TrainData) -> Result<Checkpoint> {
     }
     let sig = load_profile_sigmas(cfg, 1.0 / dt)?;
     let levels = match (cfg.schedule.kind, sig) {
-        // Allan-derived level of each axis over one window, in normalized units.
+        // Allan-derived level of each axis over one window, in units of x₀.
         (ScheduleKind::AllanScaled, Some((w, rw))) => {
             let tau = cfg.data.window as f64 * dt;
-            std::array::from_fn(|i| (w[i].powi(2) + rw[i].powi(2) * tau).sqrt() / norm.std[i])
+            std::array::from_fn(|i| (w[i].powi(2) + rw[i].powi(2) * tau).sqrt() / x0_norm.std[i])
         }
-        _ => data::noise_levels(&data.train, &norm),
+        _ => data::noise_levels(&data.train, &x0_norm),
     };
     let schedule = Schedule::from_config(&cfg.schedule, sig, levels)?.params;
     Ok(Checkpoint {
         format: checkpoint::FORMAT.into(),
         config: cfg.clone(),
         norm,
+        residual_norm,
+        physics_scale: data::physics_scale(&data.train, cfg.data.window, dt),
         sigma_b0: data::sigma_b0(&data.train, cfg.data.window, cfg.data.stride),
         schedule,
         dt,
@@ -151,12 +159,22 @@ pub fn prepare(cfg: &Config, data: &TrainData) -> Result<Checkpoint> {
     })
 }
 
+/// The residual target's statistics as (1, 6, 1) tensors, and σ_b0 in its units.
+struct ResidualCtx {
+    mean: Tensor,
+    std: Tensor,
+    b0_scale: Tensor,
+}
+
 /// Per-batch tensors the losses need, built once per run.
 struct LossCtx {
     ab: Tensor,
     mean: Tensor,
     std: Tensor,
     b0_scale: Tensor,
+    residual: Option<ResidualCtx>,
+    /// Divisors of L_smooth and L_integral.
+    scale: [f64; 2],
     dt: f64,
 }
 
@@ -182,12 +200,19 @@ fn batch_loss(
     let (b, _, l) = x0.size3().unwrap_or((0, 0, 0));
     let dev = x0.device();
     let mut cond = cond.shallow_clone();
+    let mut x0 = x0.shallow_clone();
     if cfg.data.bias_offset && train {
         let z = Tensor::from_slice(&normals(rng, (b * 6) as usize))
             .view([b, 6, 1])
             .to_device(dev);
-        cond = &cond + z * &ctx.b0_scale;
+        cond = &cond + &z * &ctx.b0_scale;
+        // The low-cost sensor with another bias b₀ has the same reference, so its residual
+        // is reference − (low-cost + b₀).
+        if let Some(r) = &ctx.residual {
+            x0 = &x0 - &z * &r.b0_scale;
+        }
     }
+    let x0 = &x0;
     let (simple, x0_hat, w) = match cfg.method {
         Method::Diffusion | Method::Lowpass => {
             let steps = ctx.ab.size()[0];
@@ -200,12 +225,21 @@ fn batch_loss(
             let (sa, s1a) = (ab.sqrt(), (ab.ones_like() - &ab).sqrt());
             let x_t = &sa * x0 + &s1a * &eps;
             let pred = net.forward(&x_t, &t, &cond, train);
-            let simple = pred.mse_loss(&eps, tch::Reduction::Mean);
-            let x0_hat = (&x_t - &s1a * &pred) / &sa;
-            // x̂_0 from ε is (x_t − √(1−ᾱ)ε̂)/√ᾱ: at large t a small ε error is magnified by
-            // 1/√ᾱ (up to ~160×), so the physics terms are weighted by ᾱ per window.
-            let w = ab.mean_dim([1, 2].as_slice(), false, Kind::Float);
-            (simple, x0_hat, w)
+            match cfg.net.predicts {
+                Prediction::Eps => {
+                    let simple = pred.mse_loss(&eps, tch::Reduction::Mean);
+                    let x0_hat = (&x_t - &s1a * &pred) / &sa;
+                    // x̂_0 from ε is (x_t − √(1−ᾱ)ε̂)/√ᾱ: at large t a small ε error is
+                    // magnified by 1/√ᾱ (up to ~160×), so the physics terms are weighted by
+                    // ᾱ per window.
+                    let w = ab.mean_dim([1, 2].as_slice(), false, Kind::Float);
+                    (simple, x0_hat, w)
+                }
+                Prediction::X0 => {
+                    let simple = pred.mse_loss(x0, tch::Reduction::Mean);
+                    (simple, pred, Tensor::ones([b], (Kind::Float, dev)))
+                }
+            }
         }
         Method::Deterministic => {
             let zeros = x0.zeros_like();
@@ -219,9 +253,13 @@ fn batch_loss(
     let (mut smooth_v, mut integ_v) = (0.0, 0.0);
     if physics {
         // Physical units (rad/s, m/s²): Eq. (11) bias = low-cost − generated.
-        let xp = &x0_hat * &ctx.std + &ctx.mean;
         let cp = &cond * &ctx.std + &ctx.mean;
-        let tp = x0 * &ctx.std + &ctx.mean;
+        let physical = |x: &Tensor| match &ctx.residual {
+            Some(r) => &cp + x * &r.std + &r.mean,
+            None => x * &ctx.std + &ctx.mean,
+        };
+        let xp = physical(&x0_hat);
+        let tp = physical(x0);
         let bias = cp - &xp;
         let db = bias.narrow(2, 1, l - 1) - bias.narrow(2, 0, l - 1);
         let vnorm =
@@ -236,8 +274,8 @@ fn batch_loss(
         let e = (xp.narrow(1, 0, 3) - tp.narrow(1, 0, 3)).cumsum(2, Kind::Float) * ctx.dt;
         let integ = vnorm(&e).mean_dim([1].as_slice(), false, Kind::Float);
         let wsum = w.sum(Kind::Float) + 1e-12;
-        let smooth = (&w * smooth).sum(Kind::Float) / &wsum;
-        let integ = (&w * integ).sum(Kind::Float) / &wsum;
+        let smooth = (&w * smooth).sum(Kind::Float) / &wsum / ctx.scale[0];
+        let integ = (&w * integ).sum(Kind::Float) / &wsum / ctx.scale[1];
         smooth_v = smooth.double_value(&[]);
         integ_v = integ.double_value(&[]);
         total = total + smooth * cfg.loss.lambda_smooth + integ * cfg.loss.lambda_integral;
@@ -304,6 +342,8 @@ pub fn train(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
             // The weights only mean something with the statistics and schedule they were
             // trained with, so those come from the initial run; the rest from `cfg`.
             ck.norm = ic.norm;
+            ck.residual_norm = ic.residual_norm;
+            ck.config.data.target = ic.config.data.target;
             ck.sigma_b0 = ic.sigma_b0;
             ck.schedule = ic.schedule;
             ck.config.net = ic.config.net;
@@ -358,6 +398,15 @@ pub fn train(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
     }))
     .view([1, 6, 1])
     .to_device(device);
+    let residual = ck.residual_norm.map(|r| {
+        let (mean, std) = r.tensors(device);
+        let b0_scale = Tensor::from_slice(&std::array::from_fn::<f32, 6, _>(|i| {
+            (ck.sigma_b0[i] / r.std[i]) as f32
+        }))
+        .view([1, 6, 1])
+        .to_device(device);
+        ResidualCtx { mean, std, b0_scale }
+    });
     let ctx = LossCtx {
         ab: Tensor::from_slice(&ab)
             .view([schedule.steps() as i64, 6])
@@ -365,10 +414,17 @@ pub fn train(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
         mean,
         std,
         b0_scale: b0,
+        residual,
+        scale: if cfg.loss.normalize {
+            ck.physics_scale
+        } else {
+            [1.0, 1.0]
+        },
         dt: ck.dt,
     };
     let window = cfg.data.window;
-    let ws = WindowSet::build(&data.train, &ck.norm, window, cfg.data.stride)?;
+    let rn = ck.residual_norm.as_ref();
+    let ws = WindowSet::build(&data.train, &ck.norm, rn, window, cfg.data.stride)?;
     let ws = WindowSet {
         cond: ws.cond.to_device(device),
         target: ws.target.to_device(device),
@@ -376,7 +432,7 @@ pub fn train(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
     let val = if data.val.is_empty() {
         None
     } else {
-        let v = WindowSet::build(&data.val, &ck.norm, window, window)?;
+        let v = WindowSet::build(&data.val, &ck.norm, rn, window, window)?;
         Some(WindowSet {
             cond: v.cond.to_device(device),
             target: v.target.to_device(device),

@@ -111,19 +111,23 @@ fn stitched_output_has_no_seams_and_keeps_format_and_stamps() {
     let _ = std::fs::remove_dir_all(&t.dir);
 }
 
-/// The "Done when" check at a scale a test can afford only with --ignored (minutes): four
-/// 60 s training sequences, the default network width.
+/// The "Done when" check, small: four 30 s training sequences of the synthetic pair, C = 16,
+/// 20 epochs (about a minute on 2 cores), then every axis of the held-out sequence must beat
+/// the raw low-cost signal, for the diffusion model (DDIM, mean of 2) and the deterministic
+/// baseline.
 #[test]
-#[ignore = "minutes of training; run with --ignored"]
 fn virtual_imu_beats_raw_on_a_held_out_sequence() {
     for m in [Method::Deterministic, Method::Diffusion] {
         let dir = common::scratch(&format!("long-{m:?}"));
-        synthetic::write_dataset(&dir.join("data"), &common::spec(60.0), 4, 1, 1, 33).unwrap();
+        synthetic::write_dataset(&dir.join("data"), &common::spec(30.0), 4, 0, 1, 33).unwrap();
         let d = TrainData::load(&dir.join("data")).unwrap();
         let mut cfg = vimu_model::Config::default();
         cfg.method = m;
-        cfg.train.epochs = 15;
+        cfg.net.channels = 16;
+        cfg.train.epochs = 20;
         cfg.loss.warmup_epochs = 10;
+        cfg.sample.steps = 10;
+        cfg.sample.samples = 2;
         train(&cfg, &d, &TrainOptions::new(dir.join("run"))).unwrap();
         let g = Generator::load(&dir.join("run"), tch::Device::Cpu, true).unwrap();
         let seq = dir.join("data/test/test_00");
@@ -139,7 +143,12 @@ fn virtual_imu_beats_raw_on_a_held_out_sequence() {
         let tab = eval::table(&p.cond, &v, &p.target);
         eprintln!("{m:?}\n{}", eval::markdown(&tab));
         for (axis, r) in &tab {
-            assert!(r.virt < r.raw, "{m:?} {axis}: virtual {} raw {}", r.virt, r.raw);
+            assert!(
+                r.virt < 0.75 * r.raw,
+                "{m:?} {axis}: virtual {} raw {}",
+                r.virt,
+                r.raw
+            );
         }
         let _ = std::fs::remove_dir_all(&dir);
     }

@@ -64,12 +64,7 @@ fn overfit(method: Method, sampler: Sampler) -> (f64, f64, f64) {
     (last / first, common::rms(&e_gen), common::rms(&e_raw))
 }
 
-// Not yet met: after 500 steps the ε loss of this C = 8 model is still ~0.13 of its start and
-// its DDIM samples are farther from the reference than the raw input (1.17 vs 0.83; see
-// docs/model.md, Status, for what was checked). Kept, ignored, so that
-// `cargo test -- --ignored` shows when it is met.
 #[test]
-#[ignore = "the diffusion model does not yet overfit at this budget (docs/model.md, Status)"]
 fn diffusion_overfits_a_few_windows_and_its_samples_match_the_reference() {
     let (ratio, gen_, raw) = overfit(Method::Diffusion, Sampler::Ddim);
     assert!(ratio < 0.05, "loss fell only to {ratio} of its start");

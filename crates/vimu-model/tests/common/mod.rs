@@ -28,6 +28,7 @@ pub fn spec(seconds: f64) -> SynthSpec {
 pub fn tiny() -> Config {
     let mut c = Config::default();
     c.net = NetConfig {
+        predicts: Default::default(),
         channels: 8,
         heads: 2,
         depth: 1,
