@@ -26,6 +26,9 @@ pub struct Args {
     /// Samples averaged per window.
     #[arg(long)]
     samples: Option<usize>,
+    /// Keep the low-cost signal's averages over this many seconds (0 = off; see docs/model.md).
+    #[arg(long)]
+    keep_lowcost: Option<f64>,
     /// Overlap of consecutive windows, samples.
     #[arg(long)]
     overlap: Option<usize>,
@@ -59,6 +62,9 @@ pub fn run(a: Args) -> Result<()> {
     }
     if let Some(s) = a.samples {
         cfg.samples = s;
+    }
+    if let Some(s) = a.keep_lowcost {
+        cfg.keep_lowcost_s = s;
     }
     if let Some(s) = a.overlap {
         cfg.overlap = s;

@@ -58,6 +58,8 @@ pub struct EpochRecord {
     pub simple: f64,
     pub smooth: f64,
     pub integral: f64,
+    #[serde(default)]
+    pub lowfreq: f64,
     pub val: Option<f64>,
     pub lr: f64,
     pub seconds: f64,

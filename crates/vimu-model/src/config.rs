@@ -134,6 +134,14 @@ pub struct LossConfig {
     pub lambda_integral: f64,
     /// Physics losses are on for epochs > this (epochs count from 1).
     pub warmup_epochs: usize,
+    /// Weight of the low-frequency error term: the squared mean of x̂₀ − x₀ over blocks of
+    /// `lowfreq_block` samples, times the block length, so that for a white error it equals
+    /// the MSE. L_simple weighs each frequency alike, and the band a navigation filter
+    /// integrates holds few of a window's frequencies; this term weighs it as much as all of
+    /// them together. On from the first epoch (its minimizer is the MSE's). 0 switches it off.
+    pub lambda_lowfreq: f64,
+    /// Block length of the low-frequency term, samples.
+    pub lowfreq_block: usize,
     /// Divide each physics term by its value on the training data (L_smooth by that of the
     /// true low-cost error, L_integral by that of the raw low-cost signal), so that λ = 1
     /// weighs it like L_simple whatever the sensor's units and noise level. Off: the terms in
@@ -147,6 +155,8 @@ impl Default for LossConfig {
             lambda_smooth: 1.0,
             lambda_integral: 1.0,
             warmup_epochs: 10,
+            lambda_lowfreq: 0.0,
+            lowfreq_block: 50,
             normalize: false,
         }
     }
@@ -272,6 +282,11 @@ pub struct SampleConfig {
     pub use_ema: bool,
     /// Clamp of x̂₀ during sampling, normalized units (the data have unit variance).
     pub clip: f64,
+    /// Keep the low-cost signal's own averages over this many seconds: the generated
+    /// correction (virtual − low-cost) loses its centred moving average of this width. A model
+    /// that sees one window cannot know offsets that last much longer than the window, and the
+    /// small ones it makes up anyway are what a navigation filter integrates. 0 = off.
+    pub keep_lowcost_s: f64,
 }
 
 impl Default for SampleConfig {
@@ -285,6 +300,7 @@ impl Default for SampleConfig {
             seed: 0,
             use_ema: true,
             clip: 6.0,
+            keep_lowcost_s: 0.0,
         }
     }
 }
@@ -355,7 +371,10 @@ impl Config {
             bad.push("schedule.max_ratio must be >= 1".into());
         }
         let l = &self.loss;
-        if !(l.lambda_smooth >= 0.0 && l.lambda_integral >= 0.0) {
+        if l.lowfreq_block == 0 {
+            bad.push("loss.lowfreq_block must be >= 1".into());
+        }
+        if !(l.lambda_smooth >= 0.0 && l.lambda_integral >= 0.0 && l.lambda_lowfreq >= 0.0) {
             bad.push("loss lambdas must be >= 0".into());
         }
         let d = &self.data;
@@ -390,6 +409,9 @@ impl Config {
         }
         if p.steps == 0 || p.steps > s.steps {
             bad.push(format!("sample.steps must be in 1..={}", s.steps));
+        }
+        if !(p.keep_lowcost_s >= 0.0 && p.keep_lowcost_s.is_finite()) {
+            bad.push("sample.keep_lowcost_s must be >= 0".into());
         }
         if p.clip.is_nan() || p.clip <= 0.0 {
             bad.push("sample.clip must be > 0".into());

@@ -19,6 +19,10 @@ pub struct AxisRmse {
     #[serde(rename = "virtual")]
     pub virt: f64,
     pub improvement_pct: f64,
+    /// RMS of the error's means over consecutive 1 s blocks: the part of the error a
+    /// navigation filter integrates (white noise averages out of it).
+    pub raw_1s: f64,
+    pub virtual_1s: f64,
 }
 
 /// RMSE of `x` against `reference`, per axis.
@@ -34,9 +38,35 @@ pub fn rmse(x: &[[f64; 6]], reference: &[[f64; 6]]) -> [f64; 6] {
     })
 }
 
-pub fn table(raw: &[[f64; 6]], virt: &[[f64; 6]], reference: &[[f64; 6]]) -> BTreeMap<String, AxisRmse> {
+/// RMS over consecutive blocks of `block` samples of the mean error of `x` (whole blocks).
+pub fn block_mean_rmse(x: &[[f64; 6]], reference: &[[f64; 6]], block: usize) -> [f64; 6] {
+    let n = x.len().min(reference.len());
+    let block = block.max(1);
+    let means: Vec<[f64; 6]> = (0..n / block)
+        .map(|b| {
+            let k = b * block;
+            std::array::from_fn(|c| {
+                (k..k + block).map(|j| x[j][c] - reference[j][c]).sum::<f64>() / block as f64
+            })
+        })
+        .collect();
+    let m = means.len().max(1) as f64;
+    std::array::from_fn(|c| (means.iter().map(|v| v[c] * v[c]).sum::<f64>() / m).sqrt())
+}
+
+/// Table III rows; `block` is the number of samples in 1 s (for the block-mean columns).
+pub fn table(
+    raw: &[[f64; 6]],
+    virt: &[[f64; 6]],
+    reference: &[[f64; 6]],
+    block: usize,
+) -> BTreeMap<String, AxisRmse> {
     let r = rmse(raw, reference);
     let v = rmse(virt, reference);
+    let (r1, v1) = (
+        block_mean_rmse(raw, reference, block),
+        block_mean_rmse(virt, reference, block),
+    );
     AXES.iter()
         .enumerate()
         .map(|(c, name)| {
@@ -50,6 +80,8 @@ pub fn table(raw: &[[f64; 6]], virt: &[[f64; 6]], reference: &[[f64; 6]]) -> BTr
                     } else {
                         0.0
                     },
+                    raw_1s: r1[c],
+                    virtual_1s: v1[c],
                 },
             )
         })
@@ -58,7 +90,9 @@ pub fn table(raw: &[[f64; 6]], virt: &[[f64; 6]], reference: &[[f64; 6]]) -> BTr
 
 /// Markdown table in the paper's layout.
 pub fn markdown(t: &BTreeMap<String, AxisRmse>) -> String {
-    let mut s = String::from("| Item | Raw | Virtual | Improvement |\n|---|---|---|---|\n");
+    let mut s = String::from(
+        "| Item | Raw | Virtual | Improvement | Raw, 1 s means | Virtual, 1 s means |\n|---|---|---|---|---|---|\n",
+    );
     for name in AXES {
         if let Some(r) = t.get(name) {
             let unit = if name.starts_with("gyro") {
@@ -68,8 +102,8 @@ pub fn markdown(t: &BTreeMap<String, AxisRmse>) -> String {
             };
             let _ = writeln!(
                 s,
-                "| {name} ({unit}) | {:.6} | {:.6} | {:.1}% |",
-                r.raw, r.virt, r.improvement_pct
+                "| {name} ({unit}) | {:.6} | {:.6} | {:.1}% | {:.2e} | {:.2e} |",
+                r.raw, r.virt, r.improvement_pct, r.raw_1s, r.virtual_1s
             );
         }
     }
@@ -240,7 +274,8 @@ pub fn eval_imu(
     let raw: Vec<[f64; 6]> = idx.iter().map(|&k| pair.cond[k]).collect();
     let reference: Vec<[f64; 6]> = idx.iter().map(|&k| pair.target[k]).collect();
     let times: Vec<f64> = idx.iter().map(|&k| pair.times[k]).collect();
-    let t = table(&raw, &virt, &reference);
+    let per_second = (1.0 / data::median_dt(&times)).round().max(1.0) as usize;
+    let t = table(&raw, &virt, &reference, per_second);
     std::fs::create_dir_all(out).map_err(|e| ModelError::file(out, e))?;
     let mut files = Vec::new();
     let mut put = |name: &str, text: String| -> Result<()> {
@@ -262,6 +297,29 @@ pub fn eval_imu(
             markdown(&t)
         ),
     )?;
+    // The 1 s means of both errors over time: where a filter's drift comes from.
+    let mut csv = String::from("t_s");
+    for who in ["raw", "virtual"] {
+        for a in AXES {
+            let _ = write!(csv, ",{who}_{a}");
+        }
+    }
+    csv.push('\n');
+    for b in 0..times.len() / per_second {
+        let k = b * per_second;
+        let _ = write!(csv, "{:.3}", times[k] - times[0]);
+        for x in [&raw, &virt] {
+            for c in 0..6 {
+                let m = (k..k + per_second)
+                    .map(|j| x[j][c] - reference[j][c])
+                    .sum::<f64>()
+                    / per_second as f64;
+                let _ = write!(csv, ",{m:.6e}");
+            }
+        }
+        csv.push('\n');
+    }
+    put("errors_1s.csv", csv)?;
     // Fig. 3: a short window.
     let dt = data::median_dt(&times);
     let ws = window_start.unwrap_or((times[times.len() - 1] - times[0]) / 2.0);
@@ -359,9 +417,11 @@ mod tests {
             .map(|(k, r)| r.map(|v| v + if k % 2 == 0 { 2.0 } else { -2.0 }))
             .collect();
         let virt: Vec<[f64; 6]> = reference.iter().map(|r| r.map(|v| v + 0.5)).collect();
-        let t = table(&raw, &virt, &reference);
+        let t = table(&raw, &virt, &reference, 10);
         let g = t["gyro_x"];
         assert!((g.raw - 2.0).abs() < 1e-12 && (g.virt - 0.5).abs() < 1e-12);
+        // The alternating raw error averages out of 10-sample blocks; the constant one stays.
+        assert!(g.raw_1s.abs() < 1e-12 && (g.virtual_1s - 0.5).abs() < 1e-12);
         assert!((g.improvement_pct - 75.0).abs() < 1e-9);
         let json = serde_json::to_value(&t).unwrap();
         assert!(json["acc_z"]["virtual"].is_number() && json["acc_z"]["improvement_pct"].is_number());

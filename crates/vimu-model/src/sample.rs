@@ -348,6 +348,70 @@ impl Stitcher {
     }
 }
 
+/// Removes from a stream of corrections (virtual − low-cost) their centred moving average over
+/// 2h + 1 samples (truncated at the ends of the sequence), holding h + 1 rows: the virtual IMU
+/// keeps the low-cost signal's averages over that span.
+pub struct KeepLow {
+    h: usize,
+    win: VecDeque<[f64; 6]>,
+    lo: usize,
+    sum: [f64; 6],
+    pending: VecDeque<[f64; 6]>,
+    next: usize,
+}
+
+impl KeepLow {
+    pub fn new(h: usize) -> Self {
+        KeepLow {
+            h,
+            win: VecDeque::new(),
+            lo: 0,
+            sum: [0.0; 6],
+            pending: VecDeque::new(),
+            next: 0,
+        }
+    }
+
+    /// Adds the next row's virtual value and correction; returns the rows now final.
+    pub fn push(&mut self, virt: [f64; 6], corr: [f64; 6]) -> Vec<[f64; 6]> {
+        self.pending.push_back(virt);
+        self.win.push_back(corr);
+        for c in 0..6 {
+            self.sum[c] += corr[c];
+        }
+        let mut out = Vec::new();
+        // The window of row `next` is complete once row next + h has arrived.
+        while self.next + self.h < self.next + self.pending.len() {
+            out.push(self.emit());
+        }
+        out
+    }
+
+    fn emit(&mut self) -> [f64; 6] {
+        while self.lo + self.h < self.next {
+            if let Some(c) = self.win.pop_front() {
+                for i in 0..6 {
+                    self.sum[i] -= c[i];
+                }
+            }
+            self.lo += 1;
+        }
+        let n = self.win.len().max(1) as f64;
+        let v = self.pending.pop_front().unwrap_or_default();
+        self.next += 1;
+        std::array::from_fn(|c| v[c] - self.sum[c] / n)
+    }
+
+    /// The rows still held, at the end of the sequence.
+    pub fn finish(mut self) -> Vec<[f64; 6]> {
+        let mut out = Vec::new();
+        while !self.pending.is_empty() {
+            out.push(self.emit());
+        }
+        out
+    }
+}
+
 /// What [`generate`] did.
 #[derive(Clone, Debug)]
 pub struct GenerateSummary {
@@ -429,7 +493,23 @@ pub fn generate(
         starts.len() as u64,
         "{elapsed_precise} [{bar:30}] {pos}/{len} windows {msg}",
     );
+    // Stitched rows go through the low-frequency keeper (when on), then to the file in order.
+    let h = (cfg.keep_lowcost_s / gen_.ckpt.dt / 2.0).round() as usize;
+    let mut keep = (cfg.keep_lowcost_s > 0.0).then(|| KeepLow::new(h));
+    let mut stitched = 0usize;
     let mut written = 0usize;
+    let mut emit = |w: &mut ImuWriter, r: [f64; 6], keep: &mut Option<KeepLow>| -> Result<()> {
+        let rows_out = match keep {
+            Some(k) => k.push(r, std::array::from_fn(|c| r[c] - rows[stitched][c])),
+            None => vec![r],
+        };
+        stitched += 1;
+        for o in rows_out {
+            write_row(w, &src, written, &o)?;
+            written += 1;
+        }
+        Ok(())
+    };
     let mut max_held = 0usize;
     for (ci, chunk) in starts.chunks(cfg.batch).enumerate() {
         // One generator per chunk, seeded from (seed, chunk): the output does not depend on
@@ -443,14 +523,18 @@ pub fn generate(
         max_held = max_held.max(st.held());
         let next = starts.get((ci + 1) * cfg.batch).copied().unwrap_or(n);
         for r in st.drain_until(next) {
-            write_row(&mut w, &src, written, &r)?;
-            written += 1;
+            emit(&mut w, r, &mut keep)?;
         }
         bar.inc(chunk.len() as u64);
     }
     for r in st.finish() {
-        write_row(&mut w, &src, written, &r)?;
-        written += 1;
+        emit(&mut w, r, &mut keep)?;
+    }
+    if let Some(k) = keep.take() {
+        for o in k.finish() {
+            write_row(&mut w, &src, written, &o)?;
+            written += 1;
+        }
     }
     bar.finish_and_clear();
     w.finish()?;
@@ -524,6 +608,39 @@ mod tests {
         assert_eq!(*s.last().unwrap(), 850);
         assert!(s.windows(2).all(|p| p[1] - p[0] <= 100));
         assert!(window_starts(100, 200, 50).is_empty());
+    }
+
+    #[test]
+    fn keeping_the_low_frequencies_removes_the_corrections_moving_average() {
+        // Correction = 0.3 + a ramp + an alternating ±1: the centred average over 2h + 1 = 21
+        // samples is 0.3 + the ramp ± 1/21, so ±(1 − 1/21) is what is left inside the
+        // sequence; near the ends the window is truncated.
+        let n = 300;
+        let corr: Vec<f64> = (0..n)
+            .map(|k| 0.3 + 1e-3 * k as f64 + if k % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        let mut kl = KeepLow::new(10);
+        let mut out = Vec::new();
+        for c in &corr {
+            // virtual = raw + correction with raw = 5.
+            out.extend(kl.push([5.0 + c; 6], [*c; 6]));
+            assert!(kl.pending.len() <= 11);
+        }
+        out.extend(kl.finish());
+        assert_eq!(out.len(), n);
+        for k in 10..n - 10 {
+            let alt = if k % 2 == 0 { 1.0 } else { -1.0 };
+            let avg = corr[k - 10..=k + 10].iter().sum::<f64>() / 21.0;
+            assert!((out[k][0] - (5.0 + corr[k] - avg)).abs() < 1e-12);
+            assert!(
+                (out[k][3] - 5.0 - alt * (1.0 - 1.0 / 21.0)).abs() < 1e-9,
+                "{k}: {}",
+                out[k][3]
+            );
+        }
+        // At the ends the truncated window: row 0 averages rows 0..=10.
+        let avg0 = corr[..=10].iter().sum::<f64>() / 11.0;
+        assert!((out[0][0] - (5.0 + corr[0] - avg0)).abs() < 1e-12);
     }
 
     #[test]

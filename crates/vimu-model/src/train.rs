@@ -184,6 +184,14 @@ pub struct BatchLoss {
     pub simple: f64,
     pub smooth: f64,
     pub integral: f64,
+    pub lowfreq: f64,
+}
+
+/// Per window of an error `d` (B, 6, L): k × the mean square of its means over blocks of k
+/// samples (a white error gives its variance, a constant error c gives k c²).
+pub fn lowfreq_term(d: &Tensor, k: i64) -> Tensor {
+    let m = d.avg_pool1d([k], [k], [0], false, true);
+    m.square().mean_dim([1, 2].as_slice(), false, Kind::Float) * k as f64
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -250,7 +258,14 @@ fn batch_loss(
         }
     };
     let mut total = simple.shallow_clone();
-    let (mut smooth_v, mut integ_v) = (0.0, 0.0);
+    let (mut smooth_v, mut integ_v, mut lf_v) = (0.0, 0.0, 0.0);
+    if cfg.loss.lambda_lowfreq > 0.0 {
+        let k = cfg.loss.lowfreq_block.clamp(1, l as usize) as i64;
+        let per = lowfreq_term(&(&x0_hat - x0), k);
+        let lf = (&w * per).sum(Kind::Float) / (w.sum(Kind::Float) + 1e-12);
+        lf_v = lf.double_value(&[]);
+        total = total + lf * cfg.loss.lambda_lowfreq;
+    }
     if physics {
         // Physical units (rad/s, m/s²): Eq. (11) bias = low-cost − generated.
         let cp = &cond * &ctx.std + &ctx.mean;
@@ -285,6 +300,7 @@ fn batch_loss(
         total,
         smooth: smooth_v,
         integral: integ_v,
+        lowfreq: lf_v,
     }
 }
 
@@ -468,7 +484,7 @@ pub fn train(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
             order.swap(i, j);
         }
         order.truncate(per_epoch);
-        let (mut s_tot, mut s_simple, mut s_smooth, mut s_int) = (0.0, 0.0, 0.0, 0.0);
+        let (mut s_tot, mut s_simple, mut s_smooth, mut s_int, mut s_lf) = (0.0, 0.0, 0.0, 0.0, 0.0);
         let mut lr = 0.0;
         for chunk in order.chunks(cfg.train.batch) {
             let idx = Tensor::from_slice(chunk).to_device(device);
@@ -500,6 +516,7 @@ pub fn train(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
             s_simple += l.simple * m;
             s_smooth += l.smooth * m;
             s_int += l.integral * m;
+            s_lf += l.lowfreq * m;
             windows_done += chunk.len();
             bar.inc(1);
             bar.set_message(format!(
@@ -518,6 +535,7 @@ pub fn train(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
             simple: s_simple / pe,
             smooth: s_smooth / pe,
             integral: s_int / pe,
+            lowfreq: s_lf / pe,
             val: val_loss,
             lr,
             seconds: secs,
@@ -534,4 +552,24 @@ pub fn train(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
         windows: windows_done,
         seconds: started.elapsed().as_secs_f64(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_low_frequency_term_is_the_variance_of_white_error_and_k_c2_of_a_constant() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let (b, l, k) = (64i64, 200i64, 50i64);
+        let white = Tensor::from_slice(&normals(&mut rng, (b * 6 * l) as usize)).view([b, 6, l]) * 0.3;
+        let got = lowfreq_term(&white, k).mean(Kind::Float).double_value(&[]);
+        // 64 × 6 × 4 block means, each of variance 0.09/k: the estimate is within a few per cent.
+        assert!((got - 0.09).abs() < 0.01, "{got}");
+        let c = Tensor::full([2, 6, l], 0.2, (Kind::Float, Device::Cpu));
+        let got = lowfreq_term(&c, k);
+        for i in 0..2 {
+            assert!((got.double_value(&[i]) - 50.0 * 0.04).abs() < 1e-5);
+        }
+    }
 }

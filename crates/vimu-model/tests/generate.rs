@@ -60,7 +60,7 @@ fn stitched_output_has_no_seams_and_keeps_format_and_stamps() {
     assert_eq!(v.times(), p.times);
 
     let virt: Vec<[f64; 6]> = v.to_rates().iter().map(vimu_model::data::row).collect();
-    let tab = eval::table(&p.cond, &virt, &p.target);
+    let tab = eval::table(&p.cond, &virt, &p.target, 200);
 
     // Seams: errors (normalized per channel) within ±2 samples of each window join versus
     // everywhere else. A join is the middle of an overlap, where a hard cut would switch.
@@ -140,7 +140,7 @@ fn virtual_imu_beats_raw_on_a_held_out_sequence() {
             .iter()
             .map(vimu_model::data::row)
             .collect();
-        let tab = eval::table(&p.cond, &v, &p.target);
+        let tab = eval::table(&p.cond, &v, &p.target, 200);
         eprintln!("{m:?}\n{}", eval::markdown(&tab));
         for (axis, r) in &tab {
             assert!(
@@ -169,7 +169,7 @@ fn lowpass_and_deterministic_baselines_run_through_the_same_path() {
             .iter()
             .map(vimu_model::data::row)
             .collect();
-        let tab = eval::table(&p.cond, &v, &p.target);
+        let tab = eval::table(&p.cond, &v, &p.target, 200);
         if m == Method::Lowpass {
             // The fitted average never does worse than width 1 (= raw) on training data;
             // on the held-out sequence of the same kind it helps the accelerometers, whose
