@@ -264,7 +264,7 @@ fn batch_loss(
         let per = lowfreq_term(&(&x0_hat - x0), k);
         let lf = (&w * per).sum(Kind::Float) / (w.sum(Kind::Float) + 1e-12);
         lf_v = lf.double_value(&[]);
-        total = total + lf * cfg.loss.lambda_lowfreq;
+        total = &total + lf * cfg.loss.lambda_lowfreq;
     }
     if physics {
         // Physical units (rad/s, m/s²): Eq. (11) bias = low-cost − generated.
