@@ -124,6 +124,10 @@ STUDIES = {
 }
 
 
+# The stochastic model `vimu nav` uses for a study's test sequence: that of its low-cost sensor.
+ERROR_MODEL = {"pretraining": "adis16405"}
+
+
 def deep_merge(a, b):
     out = json.loads(json.dumps(a))
     for k, v in b.items():
@@ -202,7 +206,7 @@ class Runner:
         seqs = sorted(p for p in (data / "test").iterdir() if (p / "meta.toml").exists())
         return seqs[0]
 
-    def variant(self, study, vname, over, method, gen, init_dir, data, test):
+    def variant(self, study, vname, over, method, gen, init_dir, data, test, emodel):
         vdir = self.out / study / slug(vname)
         run = vdir / "run"
         vdir.mkdir(parents=True, exist_ok=True)
@@ -255,19 +259,19 @@ class Runner:
             "generate_s": gen_s,
         }
         if not self.args.no_nav:
-            row["nav"] = self.nav(test, virt, vdir, log)
+            row["nav"] = self.nav(test, virt, vdir, log, emodel)
         return run, row
 
-    def nav(self, test, imu, vdir, log):
+    def nav(self, test, imu, vdir, log, emodel):
         out = vdir / "nav"
-        argv = ["nav", "--sequence", test, "--imu", imu, "--solver", "ekf", "--error-model", "lowcost"]
+        argv = ["nav", "--sequence", test, "--imu", imu, "--solver", "ekf", "--error-model", emodel]
         argv += ["--outage-every", self.args.outage_every, "--outage-length", self.args.outage_length, "--out", out]
         self.run(argv, log)
         return json.loads((out / "metrics.json").read_text())
 
-    def raw_nav(self, test, study_dir, log):
+    def raw_nav(self, test, study_dir, log, emodel):
         out = study_dir / "raw-nav"
-        argv = ["nav", "--sequence", test, "--imu", "lowcost", "--solver", "ekf", "--error-model", "lowcost"]
+        argv = ["nav", "--sequence", test, "--imu", "lowcost", "--solver", "ekf", "--error-model", emodel]
         argv += ["--outage-every", self.args.outage_every, "--outage-length", self.args.outage_length, "--out", out]
         self.run(argv, log)
         return json.loads((out / "metrics.json").read_text())
@@ -316,7 +320,8 @@ def write_table(study, rows, raw_nav, path, args, study_test):
     ]
     if raw_nav is not None:
         lines.append(
-            f"Navigation: `vimu nav --solver ekf --error-model lowcost --outage-every {args.outage_every} "
+            f"Navigation: `vimu nav --solver ekf --error-model {ERROR_MODEL.get(study, 'lowcost')} "
+            f"--outage-every {args.outage_every} "
             f"--outage-length {args.outage_length}` on the test sequence (RMS over the whole run)."
         )
     path.write_text("\n".join(lines) + "\n")
@@ -350,14 +355,15 @@ def main():
         need_ft = any(g.get("data") == "finetune" for _, _, _, g, _ in STUDIES[study])
         ft = r.data("data-finetune", "scenarios/suites/finetune-adis16405.toml", args.scale, args.seed) if need_ft else None
         test = r.test_sequence(ft if need_ft else data)
+        emodel = ERROR_MODEL.get(study, "lowcost")
         for vname, over, method, gen, init in STUDIES[study]:
             d = ft if gen.get("data") == "finetune" else data
             init_dir = runs[init] if init else None
             print(f"[{study}] {vname} ...", flush=True)
-            run, row = r.variant(study, vname, over, method, gen, init_dir, d, test)
+            run, row = r.variant(study, vname, over, method, gen, init_dir, d, test, emodel)
             runs[vname] = run
             rows.append(row)
-        raw_nav = None if args.no_nav else r.raw_nav(test, sdir, sdir / "log.txt")
+        raw_nav = None if args.no_nav else r.raw_nav(test, sdir, sdir / "log.txt", emodel)
         (sdir / "table.json").write_text(
             json.dumps({"study": study, "raw_nav": raw_nav, "rows": rows, "args": vars(args)}, indent=1)
         )
