@@ -79,7 +79,7 @@ impl PaperConfig {
                 scale: 0.05,
                 variants: 1,
             },
-            model: model_table(16, 8, 200),
+            model: model_table(16, 30, 200),
             generate: GenerateConfig {
                 sampler: "ddim".into(),
                 steps: 20,
