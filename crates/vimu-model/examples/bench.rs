@@ -1,5 +1,6 @@
-//! Throughput of the default model on this machine: training windows/s and generation speed
-//! as a multiple of real time (default network, default DDIM-50 sampler, 2 threads).
+//! Throughput on this machine: training windows/s for C = 16 (quick preset), 64 (full preset)
+//! and 32 (the default), and generation speed of the default model as a multiple of real time
+//! (default DDIM-50 sampler, 2 threads).
 //!
 //! `cargo run --release -p vimu-model --example bench -- OUT`
 
@@ -20,13 +21,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         3,
     )?;
     let data = TrainData::load(&out.join("data"))?;
-    let mut cfg = Config::default();
-    cfg.train.epochs = 2;
-    cfg.train.max_windows_per_epoch = 640;
-    let s = train(&cfg, &data, &TrainOptions::new(out.join("run")))?;
-    for h in &s.checkpoint.state.history {
-        println!("train epoch {}: {:.1} windows/s", h.epoch, h.windows_per_s);
+    // The quick preset's width, the default, and the full preset's (vimu-paper).
+    for c in [16, 64, 32] {
+        let mut cfg = Config::default();
+        cfg.net.channels = c;
+        cfg.train.epochs = 2;
+        cfg.train.max_windows_per_epoch = 640;
+        let s = train(&cfg, &data, &TrainOptions::new(out.join("run")))?;
+        for h in &s.checkpoint.state.history {
+            println!(
+                "C = {c}, {} parameters: train epoch {}: {:.1} windows/s",
+                s.checkpoint.parameters, h.epoch, h.windows_per_s
+            );
+        }
     }
+    let cfg = Config::default();
     let g = Generator::load(&out.join("run"), tch::Device::Cpu, true)?;
     let seq = out.join("data/test/test_00");
     let r = generate(&g, &seq, &out.join("virtual.csv"), &cfg.sample, false)?;
