@@ -120,6 +120,13 @@ STUDIES = {
             {"data": "finetune"},
             "pre-trained on the suite (no fine-tuning)",
         ),
+        (
+            "pre-trained, then fine-tuned with its statistics refitted",
+            {"train": {"epochs": 20}},
+            "diffusion",
+            {"data": "finetune", "refit_norm": True},
+            "pre-trained on the suite (no fine-tuning)",
+        ),
     ],
 }
 
@@ -219,6 +226,7 @@ class Runner:
         st = self.bin.stat()
         # A rebuilt program retrains: the cache must not outlive the code that made it.
         key = {"config": text, "method": method, "data": str(data), "init": str(init_dir)}
+        key["refit_norm"] = bool(gen.get("refit_norm"))
         key["program"] = [st.st_size, st.st_mtime_ns]
         keyf = vdir / "trained-with.json"
         train_s = None
@@ -232,6 +240,8 @@ class Runner:
             argv += ["--out", run, "--device", "cpu", "--threads", "2", "--quiet"]
             if init_dir is not None:
                 argv += ["--init", init_dir]
+                if gen.get("refit_norm"):
+                    argv.append("--refit-norm")
             train_s = self.run(argv, log)
             keyf.write_text(json.dumps(key))
         else:

@@ -36,37 +36,28 @@ fn ok(o: &Output) {
     );
 }
 
-/// A tiny data set: a scaled-down suite shard, one training and the test sequence.
+/// One shard K/9 of the suite at a tiny scale into `out`.
+fn shard(out: &Path, k: &str) {
+    let shard = format!("{k}/9");
+    let args = [
+        "simulate",
+        "--suite",
+        "smartpnt-like",
+        "--scale",
+        "0.005",
+        "--shard",
+        &shard,
+        "--out",
+        "{}",
+    ];
+    ok(&vimu(&args, &[out]));
+}
+
+/// A tiny data set: a training sequence (Data08) and the test sequence.
 fn data(dir: &Path) -> PathBuf {
     let d = dir.join("data");
-    ok(&vimu(
-        &[
-            "simulate",
-            "--suite",
-            "smartpnt-like",
-            "--scale",
-            "0.005",
-            "--shard",
-            "8/9",
-            "--out",
-            "{}",
-        ],
-        &[&d],
-    ));
-    ok(&vimu(
-        &[
-            "simulate",
-            "--suite",
-            "smartpnt-like",
-            "--scale",
-            "0.005",
-            "--shard",
-            "9/9",
-            "--out",
-            "{}",
-        ],
-        &[&d],
-    ));
+    shard(&d, "8");
+    shard(&d, "9");
     d
 }
 
@@ -104,6 +95,35 @@ fn train_generate_eval_and_resume_through_the_cli() {
             "{f} differs after resume"
         );
     }
+    // Fine-tuning on another data set keeps the initial run's statistics, or, with
+    // --refit-norm, takes those a fresh run on the new data computes.
+    let d2 = dir.join("data2");
+    shard(&d2, "7");
+    let norm = |run: &Path| {
+        let j: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("checkpoint.json")).unwrap()).unwrap();
+        (j["norm"].clone(), j["residual_norm"].clone())
+    };
+    let one = [
+        "--config", "{}", "--out", "{}", "--device", "cpu", "--quiet", "--epochs", "1",
+    ];
+    let (keep, refit, fresh) = (dir.join("ft-keep"), dir.join("ft-refit"), dir.join("fresh2"));
+    let run = |extra: &[&str], out: &Path, init: Option<&Path>| {
+        let mut a = vec!["train", "--data", "{}"];
+        a.extend(one);
+        a.extend(extra);
+        let mut p: Vec<&Path> = vec![&d2, &cfg, out];
+        if let Some(i) = init {
+            p.push(i);
+        }
+        ok(&vimu(&a, &p));
+    };
+    run(&["--init", "{}"], &keep, Some(&full));
+    run(&["--init", "{}", "--refit-norm"], &refit, Some(&full));
+    run(&[], &fresh, None);
+    assert_eq!(norm(&keep), norm(&full));
+    assert_eq!(norm(&refit), norm(&fresh));
+    assert_ne!(norm(&refit), norm(&full));
     let test = d.join("test/Data09");
     let v = dir.join("virtual/Data09.csv");
     ok(&vimu(

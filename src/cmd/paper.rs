@@ -226,10 +226,11 @@ pub fn run(a: Args) -> Result<()> {
         .unwrap_or("test")
         .to_string();
     let virtual_imu = run.join("virtual").join(format!("{name}.csv"));
-    let (steps, samples, seed_gen) = (
+    let (steps, samples, seed_gen, keep) = (
         cfg.generate.steps.to_string(),
         cfg.generate.samples.to_string(),
         seed_generate.to_string(),
+        cfg.generate.keep_lowcost_s.to_string(),
     );
     st.stage("generate", || {
         vimu(&[
@@ -248,6 +249,8 @@ pub fn run(a: Args) -> Result<()> {
             &samples,
             "--seed",
             &seed_gen,
+            "--keep-lowcost",
+            &keep,
         ])
     })?;
 

@@ -26,6 +26,10 @@ pub struct Args {
     /// Start from the weights of another run (fine-tuning).
     #[arg(long)]
     init: Option<PathBuf>,
+    /// With --init: fit the normalization, σ_b0 and physics scales to the new data instead of
+    /// keeping the initial run's (for a sensor whose errors are on another scale).
+    #[arg(long, requires = "init")]
+    refit_norm: bool,
     /// cpu, cuda or auto.
     #[arg(long, default_value = "auto")]
     device: String,
@@ -88,6 +92,7 @@ pub fn run(a: Args) -> Result<()> {
         out: a.out.clone(),
         resume: a.resume,
         init: a.init.clone(),
+        refit_norm: a.refit_norm,
         device: parse_device(&a.device)?,
         stop_after_epoch: a.stop_after_epoch,
         progress: !a.quiet,

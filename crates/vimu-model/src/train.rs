@@ -56,6 +56,10 @@ pub struct TrainOptions {
     pub resume: bool,
     /// Start from the weights, normalization and schedule of another run (fine-tuning).
     pub init: Option<PathBuf>,
+    /// With `init`: statistics (normalization, σ_b0) from the new data, not the initial run's.
+    /// The weights then see inputs on a new scale at first and adapt to it; for a sensor whose
+    /// errors are far from the pre-training sensor's, that beats clipping them.
+    pub refit_norm: bool,
     pub device: Device,
     /// Stop after this epoch even if the configuration asks for more (a planned interruption;
     /// used by tests and for running in slices).
@@ -69,6 +73,7 @@ impl TrainOptions {
             out: out.into(),
             resume: false,
             init: None,
+            refit_norm: false,
             device: Device::Cpu,
             stop_after_epoch: None,
             progress: false,
@@ -356,11 +361,19 @@ pub fn train(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
         if let Some(init) = &opts.init {
             let ic = read_init(init)?;
             // The weights only mean something with the statistics and schedule they were
-            // trained with, so those come from the initial run; the rest from `cfg`.
-            ck.norm = ic.norm;
-            ck.residual_norm = ic.residual_norm;
+            // trained with, so those come from the initial run (unless asked to refit the
+            // statistics); the rest from `cfg`.
+            if opts.refit_norm {
+                ck.residual_norm = match ic.config.data.target {
+                    Target::Residual => Some(Normalization::fit_residual(&data.train)?),
+                    Target::Reference => None,
+                };
+            } else {
+                ck.norm = ic.norm;
+                ck.residual_norm = ic.residual_norm;
+                ck.sigma_b0 = ic.sigma_b0;
+            }
             ck.config.data.target = ic.config.data.target;
-            ck.sigma_b0 = ic.sigma_b0;
             ck.schedule = ic.schedule;
             ck.config.net = ic.config.net;
             ck.config.schedule = ic.config.schedule;

@@ -43,6 +43,10 @@ pub struct GenerateConfig {
     pub steps: usize,
     /// Samples averaged per window.
     pub samples: usize,
+    /// `vimu generate --keep-lowcost`: keep the low-cost signal's averages over this many
+    /// seconds (0 = off, the paper's model as it is).
+    #[serde(default)]
+    pub keep_lowcost_s: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -84,6 +88,7 @@ impl PaperConfig {
                 sampler: "ddim".into(),
                 steps: 20,
                 samples: 1,
+                keep_lowcost_s: 0.0,
             },
             nav: NavConfig {
                 solvers: vec!["ekf".into(), "smoother".into()],
@@ -107,6 +112,7 @@ impl PaperConfig {
                 sampler: "ddim".into(),
                 steps: 50,
                 samples: 4,
+                keep_lowcost_s: 0.0,
             },
             ..Self::quick()
         }
@@ -135,6 +141,9 @@ impl PaperConfig {
                 "generate.sampler {:?}: use ddpm or ddim",
                 self.generate.sampler
             ));
+        }
+        if !(self.generate.keep_lowcost_s >= 0.0 && self.generate.keep_lowcost_s.is_finite()) {
+            return Err("generate.keep_lowcost_s must be >= 0".into());
         }
         if self.generate.steps == 0 || self.generate.samples == 0 {
             return Err("generate.steps and generate.samples must be at least 1".into());
