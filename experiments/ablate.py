@@ -172,7 +172,6 @@ class Runner:
         self.args = args
         self.out = Path(args.out).resolve()
         self.bin = Path(args.bin).resolve() if args.bin else None
-        self.log = None
         # Training key -> run folder, so variants that differ only in generation share a run.
         self.trained = {}
 
@@ -269,19 +268,12 @@ class Runner:
             "generate_s": gen_s,
         }
         if not self.args.no_nav:
-            row["nav"] = self.nav(test, virt, vdir, log, emodel)
+            row["nav"] = self.nav(test, virt, vdir / "nav", log, emodel)
         return run, row
 
-    def nav(self, test, imu, vdir, log, emodel):
-        out = vdir / "nav"
+    def nav(self, test, imu, out, log, emodel):
+        """EKF of `imu` (a file or `lowcost`) on the test sequence into `out`; its metrics."""
         argv = ["nav", "--sequence", test, "--imu", imu, "--solver", "ekf", "--error-model", emodel]
-        argv += ["--outage-every", self.args.outage_every, "--outage-length", self.args.outage_length, "--out", out]
-        self.run(argv, log)
-        return json.loads((out / "metrics.json").read_text())
-
-    def raw_nav(self, test, study_dir, log, emodel):
-        out = study_dir / "raw-nav"
-        argv = ["nav", "--sequence", test, "--imu", "lowcost", "--solver", "ekf", "--error-model", emodel]
         argv += ["--outage-every", self.args.outage_every, "--outage-length", self.args.outage_length, "--out", out]
         self.run(argv, log)
         return json.loads((out / "metrics.json").read_text())
@@ -373,7 +365,7 @@ def main():
             run, row = r.variant(study, vname, over, method, gen, init_dir, d, test, emodel)
             runs[vname] = run
             rows.append(row)
-        raw_nav = None if args.no_nav else r.raw_nav(test, sdir, sdir / "log.txt", emodel)
+        raw_nav = None if args.no_nav else r.nav(test, "lowcost", sdir / "raw-nav", sdir / "log.txt", emodel)
         (sdir / "table.json").write_text(
             json.dumps({"study": study, "raw_nav": raw_nav, "rows": rows, "args": vars(args)}, indent=1)
         )

@@ -381,7 +381,7 @@ impl KeepLow {
         }
         let mut out = Vec::new();
         // The window of row `next` is complete once row next + h has arrived.
-        while self.next + self.h < self.next + self.pending.len() {
+        while self.pending.len() > self.h {
             out.push(self.emit());
         }
         out

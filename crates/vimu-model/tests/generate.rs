@@ -111,6 +111,17 @@ fn stitched_output_has_no_seams_and_keeps_format_and_stamps() {
     let _ = std::fs::remove_dir_all(&t.dir);
 }
 
+/// Table III of the virtual file `out` against the pair `p` (1 s blocks at 200 Hz).
+fn table_of(p: &PairedSequence, out: &std::path::Path) -> std::collections::BTreeMap<String, eval::AxisRmse> {
+    let v: Vec<[f64; 6]> = vimu_io::read_imu(out)
+        .unwrap()
+        .to_rates()
+        .iter()
+        .map(vimu_model::data::row)
+        .collect();
+    eval::table(&p.cond, &v, &p.target, 200)
+}
+
 /// The "Done when" check, small: four 30 s training sequences of the synthetic pair, C = 16,
 /// 20 epochs (about a minute on 2 cores), then every axis of the held-out sequence must beat
 /// the raw low-cost signal, for the diffusion model (DDIM, mean of 2) and the deterministic
@@ -134,13 +145,7 @@ fn virtual_imu_beats_raw_on_a_held_out_sequence() {
         let out = dir.join("virtual.csv");
         generate(&g, &seq, &out, &cfg.sample, false).unwrap();
         let p = PairedSequence::load(&seq).unwrap();
-        let v: Vec<[f64; 6]> = vimu_io::read_imu(&out)
-            .unwrap()
-            .to_rates()
-            .iter()
-            .map(vimu_model::data::row)
-            .collect();
-        let tab = eval::table(&p.cond, &v, &p.target, 200);
+        let tab = table_of(&p, &out);
         eprintln!("{m:?}\n{}", eval::markdown(&tab));
         for (axis, r) in &tab {
             assert!(
@@ -163,13 +168,7 @@ fn lowpass_and_deterministic_baselines_run_through_the_same_path() {
         let s = generate(&g, &test_seq(&t), &out, &t.cfg.sample, false).unwrap();
         let p = PairedSequence::load(&test_seq(&t)).unwrap();
         assert_eq!(s.samples, p.len());
-        let v: Vec<[f64; 6]> = vimu_io::read_imu(&out)
-            .unwrap()
-            .to_rates()
-            .iter()
-            .map(vimu_model::data::row)
-            .collect();
-        let tab = eval::table(&p.cond, &v, &p.target, 200);
+        let tab = table_of(&p, &out);
         if m == Method::Lowpass {
             // The fitted average never does worse than width 1 (= raw) on training data;
             // on the held-out sequence of the same kind it helps the accelerometers, whose

@@ -11,8 +11,7 @@ use rand_distr::{Distribution, StandardNormal};
 use vimu_allan::{ErrorModel, SensorProfile};
 use vimu_core::earth::from_ned_offset;
 use vimu_core::{
-    AnalyticTrajectory, Euler, IncrementSample, NavState, Quadrature, Trajectory, ideal_increments,
-    uniform_times,
+    AnalyticTrajectory, IncrementSample, NavState, Quadrature, Trajectory, ideal_increments, uniform_times,
 };
 use vimu_io::{GnssFix, GnssStatus, TruthSample};
 
@@ -76,17 +75,10 @@ pub fn simulate_drive(cfg: &SimConfig) -> Result<SimData, NavError> {
     let mut truth = Vec::with_capacity(times.len());
     for &t in &times {
         let p = tr.state(t).map_err(err)?;
-        let e = Euler::from_quat(&p.att);
         states.push(p.nav_state());
         truth.push(TruthSample {
             t,
-            lat: p.pos.lat,
-            lon: p.pos.lon,
-            h: p.pos.h,
-            vel_ned: p.vel_ned,
-            roll: e.roll,
-            pitch: e.pitch,
-            yaw: e.yaw,
+            ..TruthSample::from_point(&p)
         });
     }
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);

@@ -12,7 +12,7 @@ use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use vimu_allan::{ErrorModel, SensorProfile};
 use vimu_core::{
-    Curvilinear, Euler, Geodetic, IncrementSample, LocalPoseSample, Quadrature, SplineTrajectory, Trajectory,
+    Curvilinear, Geodetic, IncrementSample, LocalPoseSample, Quadrature, SplineTrajectory, Trajectory,
     integrate_rates,
 };
 use vimu_io::sequence::{Generator, GnssEntry, SequenceMeta, TruthEntry};
@@ -367,17 +367,9 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
 }
 
 fn truth_sample(tr: &SplineTrajectory, t: f64) -> Result<TruthSample, SimError> {
-    let p = tr.state(t)?;
-    let e = Euler::from_quat(&p.att);
     Ok(TruthSample {
         t,
-        lat: p.pos.lat,
-        lon: p.pos.lon,
-        h: p.pos.h,
-        vel_ned: p.vel_ned,
-        roll: e.roll,
-        pitch: e.pitch,
-        yaw: e.yaw,
+        ..TruthSample::from_point(&tr.state(t)?)
     })
 }
 

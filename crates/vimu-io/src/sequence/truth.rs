@@ -26,6 +26,23 @@ pub struct TruthSample {
     pub yaw: f64,
 }
 
+impl TruthSample {
+    /// The truth row of a trajectory point (position, NED velocity, attitude as Euler angles).
+    pub fn from_point(p: &vimu_core::traj::TrajectoryPoint) -> Self {
+        let e = vimu_core::Euler::from_quat(&p.att);
+        TruthSample {
+            t: p.t,
+            lat: p.pos.lat,
+            lon: p.pos.lon,
+            h: p.pos.h,
+            vel_ned: p.vel_ned,
+            roll: e.roll,
+            pitch: e.pitch,
+            yaw: e.yaw,
+        }
+    }
+}
+
 pub const TRUTH_HEADER: &str =
     "t_s,lat_deg,lon_deg,h_m,vel_n_m_s,vel_e_m_s,vel_d_m_s,roll_deg,pitch_deg,yaw_deg";
 
