@@ -5,6 +5,7 @@
 //! * [`formats`]: readers and writers for files that users bring: generic delimited text
 //!   (optionally gzipped), KF-GINS text files, RTKLIB `.pos`, the SmartPNT layout (NovAtel
 //!   `.imr`, Inertial Explorer truth export, `README.xml`) and NumPy `.npy`.
+//! * [`lidar`]: LiDAR returns (`lidar.csv`) and the known planes of a scene (`planes.csv`).
 //! * [`validate`]: one validation pass (empty files, short rows, non-numbers, non-finite
 //!   values, time order, gaps, jitter, saturation, unit mistakes) with either an error or a
 //!   reported repair per finding, as the caller's [`Strictness`] says.
@@ -15,6 +16,7 @@
 pub mod convert;
 pub mod error;
 pub mod formats;
+pub mod lidar;
 pub mod sequence;
 pub mod text;
 pub mod time;

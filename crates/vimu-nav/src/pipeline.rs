@@ -114,25 +114,8 @@ pub fn scenario_from_sequence(
     let gnss = seq.read_gnss().map_err(io)?.unwrap_or_default();
     let imu_lever = Vector3::from(entry.lever_arm_m);
     let ant = Vector3::from(gnss_entry.antenna_lever_arm_m);
-    let (truth, point) = match &seq.meta.truth {
-        Some(t) => {
-            let p = match t.point.as_str() {
-                "vehicle" => Vector3::zeros(),
-                "antenna" => ant,
-                "reference_imu" => seq
-                    .imu_entry(ImuRole::Reference)
-                    .map(|e| Vector3::from(e.lever_arm_m))
-                    .unwrap_or_default(),
-                file => seq
-                    .meta
-                    .imu
-                    .iter()
-                    .find(|e| e.file == file)
-                    .map(|e| Vector3::from(e.lever_arm_m))
-                    .unwrap_or_default(),
-            };
-            (seq.read_truth().map_err(io)?, p)
-        }
+    let (truth, point) = match seq.truth_point() {
+        Some((arm, _)) => (seq.read_truth().map_err(io)?, Vector3::from(arm)),
         None => (None, Vector3::zeros()),
     };
     let p = prepare(imu, gnss, input)?;

@@ -175,6 +175,8 @@ pub struct SequenceMeta {
     pub gnss: Option<GnssEntry>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub truth: Option<TruthEntry>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lidar: Option<crate::lidar::LidarEntry>,
     /// Free-form table for anything else (scenario name, recording notes).
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub extra: toml::Table,
@@ -193,6 +195,7 @@ impl SequenceMeta {
             imu: Vec::new(),
             gnss: None,
             truth: None,
+            lidar: None,
             extra: toml::Table::new(),
         }
     }
@@ -229,6 +232,18 @@ impl SequenceMeta {
         let mut all: Vec<(&str, &str)> = self.imu.iter().map(|e| (e.file.as_str(), "imu")).collect();
         all.extend(self.gnss.iter().map(|g| (g.file.as_str(), "gnss")));
         all.extend(self.truth.iter().map(|t| (t.file.as_str(), "truth")));
+        if let Some(l) = &self.lidar {
+            all.push((l.file.as_str(), "lidar"));
+            all.extend(l.planes_file.iter().map(|f| (f.as_str(), "planes")));
+            let v = l
+                .lever_arm_m
+                .iter()
+                .chain(&l.mounting_rpy_deg)
+                .chain([&l.range_noise_m]);
+            if v.into_iter().any(|x| !x.is_finite()) || l.range_noise_m < 0.0 {
+                bad.push("lidar lever arm, mounting and range noise must be finite (noise ≥ 0)".into());
+            }
+        }
         for (f, what) in &all {
             if !files.insert(*f) {
                 bad.push(format!("file {f:?} is named twice"));
@@ -303,6 +318,10 @@ impl Sequence {
         let mut names: Vec<&str> = meta.imu.iter().map(|e| e.file.as_str()).collect();
         names.extend(meta.gnss.iter().map(|g| g.file.as_str()));
         names.extend(meta.truth.iter().map(|t| t.file.as_str()));
+        if let Some(l) = &meta.lidar {
+            names.push(l.file.as_str());
+            names.extend(l.planes_file.as_deref());
+        }
         let missing: Vec<&str> = names.into_iter().filter(|f| !dir.join(f).is_file()).collect();
         if !missing.is_empty() {
             return Err(err(format!(
@@ -355,6 +374,26 @@ impl Sequence {
             .as_ref()
             .map(|g| read_gnss(self.path_of(&g.file)))
             .transpose()
+    }
+
+    /// Where the truth is on the vehicle: its lever arm from the reference point (body frame,
+    /// m) and the mounting of the axes its attitude is given in (deg); `None` without truth.
+    pub fn truth_point(&self) -> Option<([f64; 3], [f64; 3])> {
+        let t = self.meta.truth.as_ref()?;
+        let imu =
+            |e: Option<&ImuEntry>| e.map_or(([0.0; 3], [0.0; 3]), |e| (e.lever_arm_m, e.mounting_rpy_deg));
+        Some(match t.point.as_str() {
+            "vehicle" => ([0.0; 3], [0.0; 3]),
+            "antenna" => (
+                self.meta
+                    .gnss
+                    .as_ref()
+                    .map_or([0.0; 3], |g| g.antenna_lever_arm_m),
+                [0.0; 3],
+            ),
+            "reference_imu" => imu(self.imu_entry(ImuRole::Reference)),
+            file => imu(self.meta.imu.iter().find(|e| e.file == file)),
+        })
     }
 
     pub fn read_truth(&self) -> Result<Option<Vec<TruthSample>>> {
