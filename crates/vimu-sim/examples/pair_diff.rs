@@ -48,6 +48,7 @@ fn physics_only(sc: &vimu_sim::Scenario, root: &Path, seconds: f64) {
             ("reference", sc.sensor(SensorRole::Reference)),
         ],
         sc.gnss.antenna_lever_arm_m,
+        None,
     )
     .unwrap();
     let h = sc.origin.heading_deg.to_radians();

@@ -314,6 +314,10 @@ impl Platform for Car {
         self.rig.dt
     }
 
+    fn data_mut(&mut self) -> &mut MjData<Box<MjModel>> {
+        &mut self.rig.data
+    }
+
     fn step(&mut self) -> Result<StepRecord, SimError> {
         self.rig.data.step();
         // Derived quantities now belong to the state before the step.

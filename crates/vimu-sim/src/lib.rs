@@ -17,6 +17,8 @@
 //!    profile, bandwidth and seed) gives the measured IMU; [`gnss`] gives fixes whose quality
 //!    follows the scene; truth is the reference IMU's trajectory. Everything goes through
 //!    vimu-io's streaming writers, so memory stays constant for any duration.
+//!    With a `[lidar]` table, [`lidar`] casts a VLP-16's beams with MuJoCo's ray intersection
+//!    at every firing time against the ground and the scene's [`scene`] structures.
 //! 5. [`suite`]: the SmartPNT-like suite (Table II durations and scenes), sharding and seeds.
 //!
 //! Frames: MuJoCo world x north, y west, z up; vimu NED = diag(1, -1, -1) × world, and the
@@ -26,6 +28,7 @@
 
 pub mod car;
 pub mod gnss;
+pub mod lidar;
 pub mod mjcf;
 pub mod mujoco_run;
 pub mod multirotor;
@@ -33,6 +36,7 @@ pub mod rig;
 pub mod road;
 pub mod route;
 pub mod scenario;
+pub mod scene;
 pub mod sequence;
 pub mod suite;
 

@@ -101,6 +101,7 @@ pub fn complete(
     template: &str,
     sensors: &[(&str, &SensorSpec)],
     antenna_frd: [f64; 3],
+    lidar: Option<&crate::lidar::LidarSpec>,
 ) -> Result<String, String> {
     for m in [MOUNTS_MARKER, SENSORS_MARKER] {
         if !template.contains(m) {
@@ -121,6 +122,9 @@ pub fn complete(
         "      <site name=\"antenna\" pos=\"{:.6} {:.6} {:.6}\" size=\"0.03\"/>",
         a.x, a.y, a.z
     );
+    if let Some(l) = lidar {
+        let _ = writeln!(mounts, "{}", l.site_xml());
+    }
     let _ = writeln!(sens, "    <velocimeter name=\"antenna_vel\" site=\"antenna\"/>");
     Ok(template
         .replacen(MOUNTS_MARKER, &mounts, 1)

@@ -276,6 +276,10 @@ impl Platform for Multirotor {
         self.rig.dt
     }
 
+    fn data_mut(&mut self) -> &mut MjData<Box<MjModel>> {
+        &mut self.rig.data
+    }
+
     fn step(&mut self) -> Result<StepRecord, SimError> {
         self.rig.data.step();
         let t = self.rig.data.time() - self.rig.dt - SETTLE_S;

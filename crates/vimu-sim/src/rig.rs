@@ -38,6 +38,8 @@ pub trait Platform {
     fn step(&mut self) -> Result<StepRecord, SimError>;
     /// Physics step, s.
     fn dt(&self) -> f64;
+    /// The MuJoCo state, for sensors that query the scene (the LiDAR's ray casts).
+    fn data_mut(&mut self) -> &mut MjData<Box<MjModel>>;
 }
 
 pub(crate) struct Rig {

@@ -284,6 +284,12 @@ pub struct Scenario {
     pub engine: EngineSpec,
     #[serde(default)]
     pub flight: Option<FlightSpec>,
+    /// A scanning LiDAR on the vehicle (written to `lidar.csv`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lidar: Option<crate::lidar::LidarSpec>,
+    /// Buildings on the ground, seen by the LiDAR; their faces are the known planes.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub structure: Vec<crate::scene::Structure>,
 }
 
 fn default_platform() -> Platform {
@@ -454,6 +460,19 @@ impl Scenario {
         for (scene, q) in &g.scenes {
             if let Err(e) = q.check() {
                 bad.push(format!("gnss.scenes.{}: {e}", scene.name()));
+            }
+        }
+        if let Some(l) = &self.lidar
+            && let Err(e) = l.check()
+        {
+            bad.push(e);
+        }
+        for (i, st) in self.structure.iter().enumerate() {
+            if let Err(e) = st.check(i + 1) {
+                bad.push(e);
+            }
+            if self.structure[..i].iter().any(|o| o.name == st.name) {
+                bad.push(format!("structure {}: name {:?} is used twice", i + 1, st.name));
             }
         }
         match (self.platform, &self.flight) {

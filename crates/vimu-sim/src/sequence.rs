@@ -38,6 +38,8 @@ pub const IDEAL_FILE: &str = "imu_ideal.csv";
 pub const GNSS_FILE: &str = "gnss.csv";
 pub const TRUTH_FILE: &str = "truth.csv";
 pub const SCENARIO_FILE: &str = "scenario.toml";
+pub const LIDAR_FILE: &str = "lidar.csv";
+pub const PLANES_FILE: &str = "planes.csv";
 
 /// Seed streams.
 const STREAM_ROAD_LEFT: u64 = 1;
@@ -47,6 +49,7 @@ const STREAM_LOWCOST: u64 = 4;
 const STREAM_REFERENCE: u64 = 5;
 const STREAM_GNSS: u64 = 6;
 const STREAM_ROAD_COMMON: u64 = 7;
+const STREAM_LIDAR: u64 = 8;
 
 /// Where the scenario's relative paths point.
 #[derive(Clone, Debug)]
@@ -143,7 +146,9 @@ pub fn simulate_sequence(
         &template,
         &[("lowcost", &low), ("reference", &refr)],
         sc.gnss.antenna_lever_arm_m,
+        sc.lidar.as_ref(),
     )
+    .and_then(|x| crate::scene::insert(&x, &sc.structure))
     .map_err(|what| SimError::Model {
         file: model_file.clone(),
         what,
@@ -217,6 +222,20 @@ pub fn simulate_sequence(
     );
     let origin = Geodetic::from_degrees(sc.origin.lat_deg, sc.origin.lon_deg, sc.origin.h_m);
     let frame = Curvilinear::new(origin);
+    let mut lidar = match &sc.lidar {
+        Some(spec) => {
+            vimu_io::lidar::write_planes(out.join(PLANES_FILE), &crate::scene::planes(&sc.structure).0)?;
+            Some(crate::lidar::LidarSim::new(
+                spec.clone(),
+                platform.data_mut().model(),
+                &sc.structure,
+                derive_seed(sc.seed, STREAM_LIDAR),
+                vimu_io::lidar::LidarWriter::create(out.join(LIDAR_FILE))?,
+                &model_file,
+            )?)
+        }
+        None => None,
+    };
 
     let settle_steps = (SETTLE_S * PHYSICS_HZ as f64).round() as usize;
     let n_out = (duration * rate).round() as usize;
@@ -235,6 +254,11 @@ pub fn simulate_sequence(
     for i in 0..total_steps {
         let mut rec: StepRecord = platform.step()?;
         rec.t = t_of(i);
+        if let Some(l) = lidar.as_mut()
+            && rec.t <= duration + 1e-9
+        {
+            l.scan(platform.data_mut(), rec.t)?;
+        }
         for (k, b) in buf.iter_mut().enumerate() {
             b.push_back(LocalPoseSample {
                 t: rec.t,
@@ -344,6 +368,9 @@ pub fn simulate_sequence(
     ideal.finish()?;
     truth.finish()?;
     gnss_w.finish()?;
+    if let Some(l) = lidar {
+        l.finish()?;
+    }
     let meta = build_meta(sc, &names, &scene_times, duration);
     Sequence::write_meta(out, &meta)?;
     Ok(SequenceSummary {
@@ -414,6 +441,15 @@ fn build_meta(
         file: TRUTH_FILE.into(),
         point: "reference_imu".into(),
     });
+    meta.lidar = sc.lidar.as_ref().map(|l| vimu_io::lidar::LidarEntry {
+        file: LIDAR_FILE.into(),
+        planes_file: Some(PLANES_FILE.into()),
+        model: l.model.clone(),
+        lever_arm_m: l.lever_arm_m,
+        mounting_rpy_deg: l.mounting_rpy_deg,
+        range_noise_m: l.range_noise_m,
+        planes_origin: Some([sc.origin.lat_deg, sc.origin.lon_deg, sc.origin.h_m]),
+    });
     let mut x = toml::Table::new();
     x.insert("scenario".into(), sc.name.clone().into());
     x.insert("scenario_file".into(), SCENARIO_FILE.into());
@@ -449,8 +485,10 @@ fn build_meta(
         ("lowcost", STREAM_LOWCOST),
         ("reference", STREAM_REFERENCE),
         ("gnss", STREAM_GNSS),
+        ("lidar", STREAM_LIDAR),
     ]
     .into_iter()
+    .filter(|(k, _)| *k != "lidar" || sc.lidar.is_some())
     .map(|(k, s)| {
         (
             k.to_string(),
