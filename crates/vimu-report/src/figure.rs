@@ -41,6 +41,8 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Draw markers at the points as well as the line.
     pub markers: bool,
+    /// Draw the points only, as dots (point clouds, cross-sections).
+    pub scatter: bool,
 }
 
 impl Series {
@@ -49,6 +51,14 @@ impl Series {
             label: label.into(),
             points,
             markers: false,
+            scatter: false,
+        }
+    }
+    /// Dots without a line.
+    pub fn scatter(label: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Series {
+            scatter: true,
+            ..Series::line(label, points)
         }
     }
     pub fn with_markers(mut self) -> Self {
@@ -249,6 +259,13 @@ fn draw_panel<DB: DrawingBackend>(
     for (i, s) in panel.series.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
         let pts = panel.drawn(s);
+        if s.scatter {
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 1, color.filled())))?
+                .label(s.label.as_str())
+                .legend(move |(x, y)| Circle::new((x + 9, y), 4, color.filled()));
+            continue;
+        }
         chart
             .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))?
             .label(s.label.as_str())
