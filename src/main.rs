@@ -36,6 +36,11 @@ enum Command {
     Nav(cmd::nav::Args),
     /// The paper's experiment end to end: simulate, train, generate, evaluate, report.
     Paper(cmd::paper::Args),
+    /// Further experiments of the paper: `airborne` (LiDAR mapping, Fig. 7).
+    #[command(subcommand)]
+    Experiment(cmd::experiment::Experiment),
+    /// LiDAR georeferencing with navigation solutions; point-cloud thickness on known planes.
+    Survey(cmd::survey::Args),
 }
 
 fn main() -> Result<()> {
@@ -58,5 +63,7 @@ fn dispatch(command: Command) -> Result<()> {
         Command::Eval(a) => cmd::eval::run(a),
         Command::Nav(a) => cmd::nav::run(a),
         Command::Paper(a) => cmd::paper::run(a),
+        Command::Survey(a) => cmd::survey::run(a),
+        Command::Experiment(e) => cmd::experiment::run(e),
     }
 }

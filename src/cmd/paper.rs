@@ -48,15 +48,15 @@ const NAV_RUNS: [(&str, &str); 5] = [
     ("reference", "reference"),
 ];
 
-struct Stages<'a> {
-    manifest: Manifest,
-    run: &'a Path,
-    resume: bool,
+pub(crate) struct Stages<'a> {
+    pub manifest: Manifest,
+    pub run: &'a Path,
+    pub resume: bool,
 }
 
 impl Stages<'_> {
     /// Runs one stage unless `--resume` finds it done; marks it done on success.
-    fn stage(&mut self, name: &str, f: impl FnOnce() -> Result<()>) -> Result<()> {
+    pub fn stage(&mut self, name: &str, f: impl FnOnce() -> Result<()>) -> Result<()> {
         let marker = self.run.join(".stages").join(name);
         if self.resume && marker.exists() {
             eprintln!("== {name}: done in an earlier run, kept");
@@ -71,12 +71,101 @@ impl Stages<'_> {
     }
 }
 
-fn vimu(args: &[&str]) -> Result<()> {
+pub(crate) fn vimu(args: &[&str]) -> Result<()> {
     crate::run_cli(std::iter::once("vimu").chain(args.iter().copied()))
 }
 
-fn s(p: &Path) -> &str {
+/// The `generate` and `eval-imu` stages: the virtual IMU of a sequence and its RMSE against
+/// the reference.
+pub(crate) fn generate_and_eval(
+    st: &mut Stages,
+    model: &Path,
+    seq: &Path,
+    virtual_imu: &Path,
+    g: &vimu_paper::config::GenerateConfig,
+    seed: u64,
+    eval_imu: &Path,
+) -> Result<()> {
+    let (steps, samples, seed, keep) = (
+        g.steps.to_string(),
+        g.samples.to_string(),
+        seed.to_string(),
+        g.keep_lowcost_s.to_string(),
+    );
+    st.stage("generate", || {
+        vimu(&[
+            "generate",
+            "--model",
+            s(model),
+            "--sequence",
+            s(seq),
+            "--out",
+            s(virtual_imu),
+            "--sampler",
+            &g.sampler,
+            "--steps",
+            &steps,
+            "--samples",
+            &samples,
+            "--seed",
+            &seed,
+            "--keep-lowcost",
+            &keep,
+        ])
+    })?;
+    st.stage("eval-imu", || {
+        vimu(&[
+            "eval",
+            "imu",
+            "--sequence",
+            s(seq),
+            "--virtual",
+            s(virtual_imu),
+            "--out",
+            s(eval_imu),
+        ])
+    })
+}
+
+/// `vimu nav` of a sequence; `imu` is a role or a virtual IMU file.
+pub(crate) fn nav(
+    seq: &Path,
+    imu: &str,
+    solver: &str,
+    error_model: &str,
+    smoother_mode: &str,
+    out: &Path,
+) -> Result<()> {
+    vimu(&[
+        "nav",
+        "--sequence",
+        s(seq),
+        "--imu",
+        imu,
+        "--solver",
+        solver,
+        "--error-model",
+        error_model,
+        "--smoother-mode",
+        smoother_mode,
+        "--out",
+        s(out),
+    ])
+}
+
+pub(crate) fn s(p: &Path) -> &str {
     p.to_str().unwrap_or_default()
+}
+
+/// The versions a run manifest records.
+pub(crate) fn versions() -> Versions {
+    Versions {
+        vimu: env!("CARGO_PKG_VERSION").into(),
+        git_commit: git_commit(),
+        libtorch: "2.13.0".into(),
+        mujoco: "3.17.0".into(),
+        gtsam: "4.3.0".into(),
+    }
 }
 
 fn git_commit() -> String {
@@ -136,13 +225,7 @@ pub fn run(a: Args) -> Result<()> {
     ] {
         seeds.insert(k.into(), toml::Value::Integer(v as i64));
     }
-    let versions = Versions {
-        vimu: env!("CARGO_PKG_VERSION").into(),
-        git_commit: git_commit(),
-        libtorch: "2.13.0".into(),
-        mujoco: "3.17.0".into(),
-        gtsam: "4.3.0".into(),
-    };
+    let versions = versions();
     let config_value = toml::Value::try_from(&cfg).context("configuration")?;
     let command = std::env::args().collect::<Vec<_>>().join(" ");
     let mut st = Stages {
@@ -226,47 +309,16 @@ pub fn run(a: Args) -> Result<()> {
         .unwrap_or("test")
         .to_string();
     let virtual_imu = run.join("virtual").join(format!("{name}.csv"));
-    let (steps, samples, seed_gen, keep) = (
-        cfg.generate.steps.to_string(),
-        cfg.generate.samples.to_string(),
-        seed_generate.to_string(),
-        cfg.generate.keep_lowcost_s.to_string(),
-    );
-    st.stage("generate", || {
-        vimu(&[
-            "generate",
-            "--model",
-            s(&model),
-            "--sequence",
-            s(&test),
-            "--out",
-            s(&virtual_imu),
-            "--sampler",
-            &cfg.generate.sampler,
-            "--steps",
-            &steps,
-            "--samples",
-            &samples,
-            "--seed",
-            &seed_gen,
-            "--keep-lowcost",
-            &keep,
-        ])
-    })?;
-
     let eval_imu = run.join("eval_imu");
-    st.stage("eval-imu", || {
-        vimu(&[
-            "eval",
-            "imu",
-            "--sequence",
-            s(&test),
-            "--virtual",
-            s(&virtual_imu),
-            "--out",
-            s(&eval_imu),
-        ])
-    })?;
+    generate_and_eval(
+        &mut st,
+        &model,
+        &test,
+        &virtual_imu,
+        &cfg.generate,
+        seed_generate,
+        &eval_imu,
+    )?;
 
     let nav_dir = run.join("nav");
     let mut nav_runs = Vec::new();
@@ -280,21 +332,7 @@ pub fn run(a: Args) -> Result<()> {
                 imu.to_string()
             };
             st.stage(&format!("nav {key}"), || {
-                vimu(&[
-                    "nav",
-                    "--sequence",
-                    s(&test),
-                    "--imu",
-                    &imu_arg,
-                    "--solver",
-                    solver,
-                    "--error-model",
-                    model_kind,
-                    "--smoother-mode",
-                    &cfg.nav.smoother_mode,
-                    "--out",
-                    s(&out),
-                ])
+                nav(&test, &imu_arg, solver, model_kind, &cfg.nav.smoother_mode, &out)
             })?;
             nav_runs.push((key, out));
         }
