@@ -54,7 +54,12 @@ pub fn thickness_table(results: &[&StreamResult]) -> Table {
     let first = results[0];
     for g in &first.groups {
         let mut row = vec![
-            format!("**{}** ({} planes)", g.group, g.planes),
+            format!(
+                "**{}** ({} plane{})",
+                g.group,
+                g.planes,
+                if g.planes == 1 { "" } else { "s" }
+            ),
             g.points.to_string(),
         ];
         for r in results {

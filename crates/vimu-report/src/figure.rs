@@ -43,6 +43,8 @@ pub struct Series {
     pub markers: bool,
     /// Draw the points only, as dots (point clouds, cross-sections).
     pub scatter: bool,
+    /// Palette slot; by default the series' position in its panel.
+    pub colour: Option<usize>,
 }
 
 impl Series {
@@ -52,6 +54,7 @@ impl Series {
             points,
             markers: false,
             scatter: false,
+            colour: None,
         }
     }
     /// Dots without a line.
@@ -63,6 +66,12 @@ impl Series {
     }
     pub fn with_markers(mut self) -> Self {
         self.markers = true;
+        self
+    }
+    /// Draw in palette slot `i` (0 red, 1 green, 2 amber, 3 blue, ...), so that a class keeps
+    /// its colour whatever order the series are drawn in.
+    pub fn with_colour(mut self, i: usize) -> Self {
+        self.colour = Some(i);
         self
     }
 }
@@ -257,7 +266,7 @@ fn draw_panel<DB: DrawingBackend>(
         .label_style(("sans-serif", 13))
         .draw()?;
     for (i, s) in panel.series.iter().enumerate() {
-        let color = PALETTE[i % PALETTE.len()];
+        let color = PALETTE[s.colour.unwrap_or(i) % PALETTE.len()];
         let pts = panel.drawn(s);
         if s.scatter {
             chart

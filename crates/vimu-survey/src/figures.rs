@@ -122,12 +122,13 @@ pub fn cross_section(
 /// Top views of the points on known planes, one panel per stream, coloured by their distance
 /// to their plane's fit.
 pub fn clouds(results: &[&StreamResult], stem: &Path) -> Result<(), SurveyError> {
-    // Drawn in this order (later on top); the palette gives red, green, amber, blue.
-    let classes: [(&str, f64, f64); 4] = [
-        (">= 10 cm", 0.10, f64::INFINITY),
-        ("< 2 cm", 0.0, 0.02),
-        ("5-10 cm", 0.05, 0.10),
-        ("2-5 cm", 0.02, 0.05),
+    // Drawn in this order, the worst on top so that a few bad points still show; palette
+    // slots green, blue, amber, red.
+    let classes: [(&str, f64, f64, usize); 4] = [
+        ("< 2 cm", 0.0, 0.02, 1),
+        ("2-5 cm", 0.02, 0.05, 3),
+        ("5-10 cm", 0.05, 0.10, 2),
+        (">= 10 cm", 0.10, f64::INFINITY, 0),
     ];
     let mut panels = Vec::new();
     for r in results {
@@ -147,13 +148,13 @@ pub fn clouds(results: &[&StreamResult], stem: &Path) -> Result<(), SurveyError>
             "east (m)",
             "north (m)",
         );
-        for (label, lo, hi) in classes {
+        for (label, lo, hi, colour) in classes {
             let pts: Vec<(f64, f64)> = on
                 .iter()
                 .filter(|(_, _, d)| *d >= lo && *d < hi)
                 .map(|&(x, y, _)| (x, y))
                 .collect();
-            panel = panel.with(Series::scatter(label, pts));
+            panel = panel.with(Series::scatter(label, pts).with_colour(colour));
         }
         panels.push(panel);
     }
