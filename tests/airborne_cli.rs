@@ -195,5 +195,16 @@ fn the_airborne_experiment_writes_clouds_tables_and_figures() {
     ]);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("has no [lidar]"));
+    let bad = vimu(&[
+        "experiment",
+        "airborne",
+        "--model",
+        s(&model),
+        "--keep-lowcost=-1",
+        "--out",
+        s(&dir.join("y")),
+    ]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--keep-lowcost -1"));
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -33,6 +33,10 @@ pub struct AirborneArgs {
     /// Seed of the survey simulation and of generation (default: the scenario's).
     #[arg(long)]
     seed: Option<u64>,
+    /// Generation keeps the raw signal's averages over S seconds (`vimu generate
+    /// --keep-lowcost`); default: the paper quick preset's (0, off).
+    #[arg(long, value_name = "S")]
+    keep_lowcost: Option<f64>,
     /// Keep the stages already done in --out.
     #[arg(long)]
     resume: bool,
@@ -76,7 +80,13 @@ fn airborne(a: AirborneArgs) -> Result<()> {
     let run = a.out.as_path();
     std::fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
     let quick = PaperConfig::quick();
-    let gen_cfg = quick.generate.clone();
+    let mut gen_cfg = quick.generate.clone();
+    if let Some(k) = a.keep_lowcost {
+        if !(k.is_finite() && k >= 0.0) {
+            anyhow::bail!("--keep-lowcost {k}: must be a finite number of seconds >= 0");
+        }
+        gen_cfg.keep_lowcost_s = k;
+    }
     let scenario = vimu_sim::Scenario::load(&a.scenario)?;
     let seed = a.seed.unwrap_or(scenario.seed);
     let mut seeds = toml::Table::new();
