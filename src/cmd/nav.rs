@@ -16,7 +16,7 @@ pub struct Args {
     /// Sequence folder (meta.toml, IMU, gnss.csv, truth.csv).
     #[arg(long, conflicts_with = "config")]
     sequence: Option<PathBuf>,
-    /// With --sequence: lowcost, reference, ideal, virtual, or an IMU file standing in for the
+    /// With --sequence: lowcost, reference, ideal, ideal-lowcost, virtual, or an IMU file standing in for the
     /// low-cost IMU. With --config: the IMU file.
     #[arg(long)]
     imu: String,
@@ -72,6 +72,7 @@ pub fn run(a: Args) -> Result<()> {
                 "lowcost" => ImuChoice::Role(ImuRole::Lowcost),
                 "reference" => ImuChoice::Role(ImuRole::Reference),
                 "ideal" => ImuChoice::Role(ImuRole::Ideal),
+                "ideal-lowcost" => ImuChoice::Role(ImuRole::IdealLowcost),
                 "virtual" => ImuChoice::Role(ImuRole::Virtual),
                 f => ImuChoice::File(PathBuf::from(f)),
             };

@@ -1,6 +1,7 @@
 //! Simulates the SmartPNT-like test sequence (Data09) and reports the simulator's speed and
 //! the RMS difference per axis between the low-cost and the reference IMU, beside the
-//! paper's Table III raw column.
+//! paper's Table III raw column, split into the low-cost sensor's own errors (low-cost minus
+//! its ideal IMU) and the geometry (its ideal minus the reference's ideal IMU).
 //!
 //! `cargo run --release -p vimu-sim --example pair_diff -- [SCALE] [OUT]`
 //! (SCALE 1.0 = the full 1783 s; OUT default: a temporary folder, removed afterwards).
@@ -107,6 +108,7 @@ fn main() {
     let lo = seq.read_imu(ImuRole::Lowcost).unwrap().unwrap().to_rates();
     let re = seq.read_imu(ImuRole::Reference).unwrap().unwrap().to_rates();
     let id = seq.read_imu(ImuRole::Ideal).unwrap().unwrap().to_rates();
+    let il = seq.read_imu(ImuRole::IdealLowcost).unwrap().unwrap().to_rates();
     let truth = seq.read_truth().unwrap().unwrap();
     let moving = |k: usize| truth[k + 1].vel_ned.norm() > 0.5;
     let all = |_: usize| true;
@@ -135,6 +137,20 @@ fn main() {
                 g[i],
                 paper.0[i],
                 gi[i].to_degrees()
+            );
+        }
+        // lowcost − reference = (lowcost − its ideal) + (its ideal − the reference's ideal) +
+        // (ideal − reference): the sensor's own errors, the geometry (site, axes, bracket).
+        let (gs, fs) = rms(&lo, &il, keep);
+        let (gg, fg) = rms(&il, &id, keep);
+        for i in 0..3 {
+            println!(
+                "  split {}: accel sensor {:.4} / geometry {:.4} m/s^2; gyro sensor {:.4} / geometry {:.4} deg/s",
+                ["x", "y", "z"][i],
+                fs[i],
+                fg[i],
+                gs[i].to_degrees(),
+                gg[i].to_degrees()
             );
         }
     }

@@ -35,6 +35,7 @@ const PHYSICS_HZ: usize = 1000;
 pub const LOWCOST_FILE: &str = "imu_lowcost.csv";
 pub const REFERENCE_FILE: &str = "imu_reference.csv";
 pub const IDEAL_FILE: &str = "imu_ideal.csv";
+pub const IDEAL_LOWCOST_FILE: &str = "imu_ideal_lowcost.csv";
 pub const GNSS_FILE: &str = "gnss.csv";
 pub const TRUTH_FILE: &str = "truth.csv";
 pub const SCENARIO_FILE: &str = "scenario.toml";
@@ -213,6 +214,7 @@ pub fn simulate_sequence(
         },
     ];
     let mut ideal = ImuWriter::create(out.join(IDEAL_FILE), imu_kind(refr.output))?;
+    let mut ideal_low = ImuWriter::create(out.join(IDEAL_LOWCOST_FILE), imu_kind(low.output))?;
     let mut truth = TruthWriter::create(out.join(TRUTH_FILE))?;
     let mut gnss_w = GnssWriter::create(out.join(GNSS_FILE), sc.gnss.velocity)?;
     let mut receiver = Receiver::new(
@@ -310,19 +312,25 @@ pub fn simulate_sequence(
             }
             for k in done_out + 1..=k_end {
                 let (t0, t1) = ((k - 1) as f64 * dt_out, k as f64 * dt_out);
-                let (dth, dv) = integrate_rates(&splines[1], t0, t1, quad)?;
-                let ideal_inc = IncrementSample {
-                    t: t1,
-                    dt: t1 - t0,
-                    dtheta: dth,
-                    dvel: dv,
-                };
-                push(&mut ideal, &ideal_inc)?;
+                // Each site's error-free increments on the true time grid.
+                let exact = [
+                    integrate_rates(&splines[0], t0, t1, quad)?,
+                    integrate_rates(&splines[1], t0, t1, quad)?,
+                ];
+                for (w, (dth, dv)) in [&mut ideal_low, &mut ideal].into_iter().zip(exact) {
+                    let inc = IncrementSample {
+                        t: t1,
+                        dt: t1 - t0,
+                        dtheta: dth,
+                        dvel: dv,
+                    };
+                    push(w, &inc)?;
+                }
                 truth.push(&truth_sample(&splines[1], t1)?)?;
                 for (j, ch) in chains.iter_mut().enumerate() {
                     let off = ch.spec.time_offset_s;
-                    let (dth, dv) = if off == 0.0 && j == 1 {
-                        (dth, dv)
+                    let (dth, dv) = if off == 0.0 {
+                        exact[j]
                     } else {
                         integrate_rates(&splines[j], t0 + off, t1 + off, quad)?
                     };
@@ -366,6 +374,7 @@ pub fn simulate_sequence(
         ch.writer.finish()?;
     }
     ideal.finish()?;
+    ideal_low.finish()?;
     truth.finish()?;
     gnss_w.finish()?;
     if let Some(l) = lidar {
@@ -430,9 +439,14 @@ fn build_meta(
         .push(entry(LOWCOST_FILE, ImuRole::Lowcost, l, ln, l.time_offset_s));
     meta.imu
         .push(entry(REFERENCE_FILE, ImuRole::Reference, r, rn, r.time_offset_s));
-    let mut ideal = entry(IDEAL_FILE, ImuRole::Ideal, r, rn, 0.0);
-    ideal.profile = None;
-    meta.imu.push(ideal);
+    for (file, role, spec, name) in [
+        (IDEAL_FILE, ImuRole::Ideal, r, rn),
+        (IDEAL_LOWCOST_FILE, ImuRole::IdealLowcost, l, ln),
+    ] {
+        let mut ideal = entry(file, role, spec, name, 0.0);
+        ideal.profile = None;
+        meta.imu.push(ideal);
+    }
     meta.gnss = Some(GnssEntry {
         file: GNSS_FILE.into(),
         antenna_lever_arm_m: sc.gnss.antenna_lever_arm_m,
@@ -458,7 +472,8 @@ fn build_meta(
     x.insert(
         "frames".into(),
         "IMU files in each sensor's own axes (FRD); truth: position, velocity (NED) and attitude \
-         (sensor axes to NED) of the reference IMU; imu_ideal: error-free reference IMU; MuJoCo world \
+         (sensor axes to NED) of the reference IMU; imu_ideal, imu_ideal_lowcost: error-free reference and low-cost IMUs \
+         (own site, axes, true time grid); MuJoCo world \
          x north, y west, z up, mapped onto WGS84 by curvilinear offsets from the origin"
             .into(),
     );

@@ -117,7 +117,7 @@ fn same_seed_gives_byte_identical_folders_and_other_seeds_differ() {
         .map(|e| e.unwrap().file_name())
         .collect();
     names.sort();
-    assert_eq!(names.len(), 7, "{names:?}");
+    assert_eq!(names.len(), 8, "{names:?}");
     for n in &names {
         let (x, y) = (
             std::fs::read(a.join(n)).unwrap(),
@@ -213,5 +213,71 @@ fn folder_is_a_valid_sequence_and_ideal_matches_mujoco_accelerometer() {
         assert!(da > 0.07 && dg > 1.2e-3, "axis {i}: {da} m/s², {dg} rad/s");
         assert!(dri < 0.01, "axis {i}: reference-ideal {dri}");
     }
+    std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+fn ideal_lowcost_is_the_rigid_chassis_seen_from_the_lowcost_site() {
+    // Both IMUs on the chassis itself (no brackets): one rigid body, so the error-free
+    // low-cost IMU is the reference one turned into the low-cost axes and moved to its site,
+    // ω' = C_lᵀ C_r ω and f' = C_lᵀ (C_r f + ω̇ × Δr + ω × (ω × Δr)) in vehicle axes.
+    let mut sc = car_scenario("rigid", 6, ROUTE);
+    for s in &mut sc.sensor {
+        s.mount = None;
+    }
+    let out = tmp("rigid");
+    vimu_sim::simulate_sequence(&sc, &ctx(), &out, 40.0, &mut |_| {}).unwrap();
+    let seq = Sequence::open(&out).unwrap();
+    let (el, er) = (
+        seq.imu_entry(ImuRole::IdealLowcost).unwrap().clone(),
+        seq.imu_entry(ImuRole::Ideal).unwrap().clone(),
+    );
+    assert_eq!(el.lever_arm_m, [0.35, -0.22, -0.45]);
+    assert_eq!(el.time_offset_s, 0.0);
+    let dcm = |e: &vimu_io::ImuEntry| {
+        let [r, p, y] = e.mounting_rpy_deg;
+        Euler::from_degrees(r, p, y).to_dcm()
+    };
+    let (cl, cr) = (dcm(&el), dcm(&er));
+    let dr = nalgebra::Vector3::from(el.lever_arm_m) - nalgebra::Vector3::from(er.lever_arm_m);
+    let lo = seq.read_imu(ImuRole::IdealLowcost).unwrap().unwrap().to_rates();
+    let re = seq.read_imu(ImuRole::Ideal).unwrap().unwrap().to_rates();
+    assert_eq!(lo.len(), re.len());
+    let w: Vec<_> = re.iter().map(|s| cr * s.gyro).collect();
+    let mut gyro_err = 0.0f64;
+    // Per sample, and over 0.1 s means, where the finite-difference ω̇ of the engine's and
+    // road's vibration averages out: (with lever arm, rotation only, lever-arm term).
+    let (mut per_sample, mut means) = ([0.0f64; 3], [0.0f64; 3]);
+    let mut acc = [nalgebra::Vector3::zeros(); 3];
+    let n = re.len() - 2;
+    for k in 1..=n {
+        let wdot = (w[k + 1] - w[k - 1]) / (re[k + 1].t - re[k - 1].t);
+        let lever = cl.transpose() * (wdot.cross(&dr) + w[k].cross(&w[k].cross(&dr)));
+        let rot = cl.transpose() * (cr * re[k].accel);
+        gyro_err = gyro_err.max((lo[k].gyro - cl.transpose() * w[k]).norm());
+        let d = [lo[k].accel - rot - lever, lo[k].accel - rot, lever];
+        for i in 0..3 {
+            per_sample[i] += d[i].norm_squared() / n as f64;
+            acc[i] += d[i] / 20.0;
+        }
+        if k % 20 == 0 {
+            for i in 0..3 {
+                means[i] += acc[i].norm_squared() / (n / 20) as f64;
+                acc[i] = nalgebra::Vector3::zeros();
+            }
+        }
+    }
+    let [ps, ms] = [per_sample, means].map(|v| v.map(f64::sqrt));
+    eprintln!(
+        "gyro max {gyro_err:.2e} rad/s; accel RMS (with lever arm, rotation only, lever-arm \
+         term) per sample {ps:?} m/s², 0.1 s means {ms:?} m/s²"
+    );
+    assert!(gyro_err < 5e-7, "{gyro_err} rad/s");
+    assert!(
+        ps[2] > 0.05 && ms[2] > 0.01,
+        "{ps:?} {ms:?}: the test needs real rotation"
+    );
+    assert!(ps[0] < 0.15 * ps[1], "per sample {ps:?}");
+    assert!(ms[0] < 0.05 * ms[1], "0.1 s means {ms:?}");
     std::fs::remove_dir_all(&out).ok();
 }

@@ -87,8 +87,11 @@ pub enum ImuRole {
     Lowcost,
     /// The high-grade IMU: the model's target.
     Reference,
-    /// The error-free IMU of a simulation.
+    /// The error-free reference IMU of a simulation (its site, axes and stamps).
     Ideal,
+    /// The error-free low-cost IMU of a simulation: its site (bracket motion included), axes
+    /// and true time grid, before the sensor's own bandwidth filter and errors.
+    IdealLowcost,
     /// A virtual IMU written by the model (drop-in replacement for the low-cost file).
     Virtual,
 }
@@ -223,7 +226,12 @@ impl SequenceMeta {
             bad.push(format!("rate_hz {} is not a positive number", self.rate_hz));
         }
         let mut files = BTreeSet::new();
-        for role in [ImuRole::Lowcost, ImuRole::Reference, ImuRole::Ideal] {
+        for role in [
+            ImuRole::Lowcost,
+            ImuRole::Reference,
+            ImuRole::Ideal,
+            ImuRole::IdealLowcost,
+        ] {
             let n = self.imu.iter().filter(|e| e.role == role).count();
             if n > 1 {
                 bad.push(format!("{n} IMUs have role {role:?}; at most one may"));
