@@ -206,5 +206,13 @@ fn the_airborne_experiment_writes_clouds_tables_and_figures() {
     ]);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--keep-lowcost -1"));
+    // The built-in scenario is found from any working directory (here the run folder).
+    let elsewhere = Command::new(env!("CARGO_BIN_EXE_vimu"))
+        .current_dir(&dir)
+        .args(["experiment", "airborne", "--model", "no-such-model", "--out", "z"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&elsewhere.stderr);
+    assert!(err.contains("no-such-model: not a trained model folder"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

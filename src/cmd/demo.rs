@@ -34,8 +34,9 @@ fn to_ned(s: &SiteImuSample) -> (Vector3<f64>, UnitQuaternion<f64>, Vector3<f64>
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let car = SiteImu::from_file(&args.model, "imu", "imu_acc", "imu_gyro")
-        .with_context(|| format!("loading {}", args.model.display()))?;
+    let model = super::builtin(&args.model);
+    let car = SiteImu::from_file(&model, "imu", "imu_acc", "imu_gyro")
+        .with_context(|| format!("loading {}", model.display()))?;
     let dt_phys = car.timestep();
     let every = (0.005 / dt_phys).round().max(1.0) as usize; // 200 Hz IMU
     let steps = (args.seconds / dt_phys).round() as usize;

@@ -77,6 +77,10 @@ const STREAMS: [(&str, &str, &str, &str); 4] = [
 ];
 
 fn airborne(a: AirborneArgs) -> Result<()> {
+    let a = AirborneArgs {
+        scenario: super::builtin(&a.scenario),
+        ..a
+    };
     let run = a.out.as_path();
     std::fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
     let quick = PaperConfig::quick();

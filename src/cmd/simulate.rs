@@ -73,6 +73,7 @@ fn run_one(sc: &Scenario, ctx: &SimContext, out: &Path, duration: f64) -> Result
 pub fn run(args: Args) -> Result<()> {
     match (&args.scenario, &args.suite) {
         (Some(file), None) => {
+            let file = &super::builtin(file);
             let mut sc = Scenario::load(file)?;
             if let Some(s) = args.seed {
                 sc.seed = s;
@@ -80,7 +81,7 @@ pub fn run(args: Args) -> Result<()> {
             let base = file.parent().unwrap_or(Path::new(".")).to_path_buf();
             let root = match &args.scenarios_dir {
                 Some(d) => d.clone(),
-                None => find_scenarios_root(&base).unwrap_or_else(|| PathBuf::from("scenarios")),
+                None => find_scenarios_root(&base).unwrap_or_else(|| super::builtin(Path::new("scenarios"))),
             };
             let duration = vimu_sim::sequence::duration_of(&sc, args.duration);
             let ctx = SimContext {
@@ -99,9 +100,9 @@ pub fn run(args: Args) -> Result<()> {
             let root = args
                 .scenarios_dir
                 .clone()
-                .unwrap_or_else(|| PathBuf::from("scenarios"));
+                .unwrap_or_else(|| super::builtin(Path::new("scenarios")));
             let path = if name.ends_with(".toml") {
-                PathBuf::from(name)
+                super::builtin(Path::new(name))
             } else {
                 root.join("suites").join(format!("{name}.toml"))
             };
