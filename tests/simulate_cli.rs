@@ -25,9 +25,10 @@ fn files(dir: &Path) -> Vec<String> {
     v
 }
 
-const SEQUENCE_FILES: [&str; 7] = [
+const SEQUENCE_FILES: [&str; 8] = [
     "gnss.csv",
     "imu_ideal.csv",
+    "imu_ideal_lowcost.csv",
     "imu_lowcost.csv",
     "imu_reference.csv",
     "meta.toml",
