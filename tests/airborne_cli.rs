@@ -134,11 +134,18 @@ fn the_airborne_experiment_writes_clouds_tables_and_figures() {
 
     let table: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("airborne.json")).unwrap()).unwrap();
-    let streams = ["truth", "raw", "virtual", "virtual-hg", "reference"];
+    let streams = [
+        "truth",
+        "raw",
+        "virtual",
+        "virtual-hg",
+        "ideal-lowcost",
+        "reference",
+    ];
     for k in streams {
         assert!(table.get(k).is_some(), "{k} missing from airborne.json");
     }
-    assert!(finite(&table) > 5 * 5 * 4);
+    assert!(finite(&table) > 6 * 5 * 4);
     // With the truth the building planes are as thin as the 2 cm range noise allows.
     let truth_rms = table["truth"]
         .as_array()

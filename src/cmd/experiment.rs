@@ -49,7 +49,7 @@ pub fn run(e: Experiment) -> Result<()> {
 }
 
 /// EKF runs: (stream name, `vimu nav --imu`, `--error-model`, description).
-const STREAMS: [(&str, &str, &str, &str); 4] = [
+const STREAMS: [(&str, &str, &str, &str); 5] = [
     (
         "raw",
         "lowcost",
@@ -67,6 +67,12 @@ const STREAMS: [(&str, &str, &str, &str); 4] = [
         "virtual",
         "reference",
         "virtual data, high-grade stochastic model (the paper's setting)",
+    ),
+    (
+        "ideal-lowcost",
+        "ideal-lowcost",
+        "reference",
+        "error-free i300 (what a perfect model would give), high-grade model",
     ),
     (
         "reference",
@@ -278,6 +284,14 @@ fn report(
                 100.0 * raw
             );
         }
+    }
+    if let (Some(raw), Some(p)) = (building("raw"), building("ideal-lowcost")) {
+        let _ = writeln!(
+            notes,
+            "- A perfect model (the error-free i300, high-grade model) would give {:.2} cm against raw {:.2} cm: the room there is for a virtual IMU.",
+            100.0 * p,
+            100.0 * raw
+        );
     }
     if let Some(tr) = building("truth") {
         let _ = writeln!(
