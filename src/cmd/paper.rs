@@ -457,6 +457,7 @@ fn gather(
         format!("Virtual data have a lower RMSE than raw data on {better} of 6 axes (Table III).")
     };
     let mut notes = vec![verdict_imu];
+    let mut worse = false;
     for solver in &cfg.nav.solvers {
         if let (Some(b), Some(v)) = (
             t4.get(&format!("lowcost/{solver}/lowcost")),
@@ -464,11 +465,22 @@ fn gather(
         ) {
             let p = 100.0 * vimu_nav::improvement(&b.rms[..3], &v.rms[..3]);
             let at = 100.0 * vimu_nav::improvement(&b.rms[3..], &v.rms[3..]);
+            worse |= p < 0.0;
             notes.push(format!(
                 "{solver}: virtual data under the high-grade model against raw data under the low-cost model: \
                  RMS position improvement {p:.1} %, attitude {at:.1} % (negative: virtual is worse)."
             ));
         }
+    }
+    if worse {
+        notes.push(
+            "Why a lower RMSE need not help navigation: the oracle study in docs/model.md \
+             (`experiments/nav/error_bands.py`) shows on this test sequence that removing the fast part \
+             of the low-cost error exactly changes the EKF's errors by nothing; what a perfect correction \
+             gains lies in the error's averages over a second or more, which a model seeing short windows \
+             cannot observe."
+                .into(),
+        );
     }
     notes.push(
         "Same seed, same machine: the same tables. Another machine may differ in the last digits of the \
