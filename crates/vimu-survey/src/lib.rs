@@ -96,20 +96,7 @@ pub struct StreamResult {
 /// Planes with fewer points are left out of the thickness table.
 pub const MIN_POINTS: usize = 50;
 
-impl StreamResult {
-    /// Each point's distance to its plane's fit (0 for points on no known plane).
-    pub fn residual(&self, p: &CloudPoint) -> f64 {
-        self.fits
-            .iter()
-            .find(|(id, _)| *id == p.target)
-            .map_or(0.0, |(_, f)| f.distance(&p.ned))
-    }
-
-    pub fn group(&self, name: &str) -> Option<&GroupStats> {
-        self.groups.iter().find(|g| g.group == name)
-    }
-}
-
+/// Georeferences the returns with one stream's poses and measures every known plane's thickness.
 pub fn evaluate(data: &SurveyData, name: &str, track: &PoseTrack) -> Result<StreamResult, SurveyError> {
     let (cloud, outside) = georeference(&data.returns, track, &data.mount, &data.frame)?;
     let (planes, fits) = thickness::plane_stats(&cloud, &data.planes, MIN_POINTS);
@@ -136,6 +123,18 @@ pub struct ThicknessReport {
 }
 
 impl StreamResult {
+    /// Each point's distance to its plane's fit (0 for points on no known plane).
+    pub fn residual(&self, p: &CloudPoint) -> f64 {
+        self.fits
+            .iter()
+            .find(|(id, _)| *id == p.target)
+            .map_or(0.0, |(_, f)| f.distance(&p.ned))
+    }
+
+    pub fn group(&self, name: &str) -> Option<&GroupStats> {
+        self.groups.iter().find(|g| g.group == name)
+    }
+
     pub fn report(&self, data: &SurveyData) -> ThicknessReport {
         ThicknessReport {
             stream: self.name.clone(),
