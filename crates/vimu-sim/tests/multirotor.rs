@@ -4,8 +4,7 @@
 mod common;
 use common::*;
 
-use vimu_core::{Euler, Geodetic, Mechanizer, NavState, earth::geodetic_to_ecef};
-use vimu_io::{ImuRole, Sequence};
+use vimu_io::Sequence;
 
 #[test]
 fn quadrotor_takes_off_flies_the_line_and_round_trips() {
@@ -26,28 +25,31 @@ fn quadrotor_takes_off_flies_the_line_and_round_trips() {
         "{:?}",
         top.vel_ned
     );
-    // Pure mechanization of the ideal IMU from the first truth sample.
-    let incs = seq
-        .read_imu(ImuRole::Ideal)
-        .unwrap()
-        .unwrap()
-        .to_increments(0.005)
-        .unwrap();
-    let nav = |t: &vimu_io::TruthSample| NavState {
-        t: t.t,
-        pos: Geodetic::new(t.lat, t.lon, t.h),
-        vel_ned: t.vel_ned,
-        att: Euler::new(t.roll, t.pitch, t.yaw).to_quat(),
-    };
-    let mut m = Mechanizer::new(nav(&truth[0]));
-    let (mut ep, mut ev) = (0.0f64, 0.0f64);
-    for (k, inc) in incs.iter().enumerate() {
-        let s = *m.update(inc).unwrap();
-        let tr = nav(&truth[k + 1]);
-        ep = ep.max((geodetic_to_ecef(&s.pos) - geodetic_to_ecef(&tr.pos)).norm());
-        ev = ev.max((s.vel_ned - tr.vel_ned).norm());
-    }
+    let (ep, ev, _) = round_trip(&seq);
     eprintln!("quadrotor round trip 95 s: {ep:.3e} m, {ev:.3e} m/s");
     assert!(ep < 0.05 && ev < 1e-3, "{ep} m, {ev} m/s");
     std::fs::remove_dir_all(&out).ok();
+}
+
+#[test]
+#[ignore = "the whole survey flight twice; run with --release --ignored (6 s)"]
+fn quadrotor_round_trips_over_the_whole_survey() {
+    // Without rotor vibration the ideal IMU meets the car's bars over the whole flight; with
+    // the 90 Hz rotors (near the 100 Hz Nyquist rate of 200 Hz increments) the 200 Hz
+    // mechanization's coning and sculling terms fall short, the increments themselves being
+    // exact, so the bar there is looser and only says the error stays bounded.
+    let mut sc = vimu_sim::Scenario::load(&scenarios().join("drone_survey.toml")).unwrap();
+    let d = vimu_sim::sequence::duration_of(&sc, None);
+    for (rotor_force, bars) in [(0.0, (0.05, 1e-3, 1e-4)), (0.6, (0.5, 1e-2, 1e-3))] {
+        sc.flight.as_mut().unwrap().rotor_force_n = rotor_force;
+        let out = tmp("drone-whole");
+        vimu_sim::simulate_sequence(&sc, &ctx(), &out, d, &mut |_| {}).unwrap();
+        let (ep, ev, ea) = round_trip(&Sequence::open(&out).unwrap());
+        eprintln!("rotor force {rotor_force} N, round trip {d:.0} s: {ep:.3e} m, {ev:.3e} m/s, {ea:.3e} deg");
+        assert!(
+            ep < bars.0 && ev < bars.1 && ea < bars.2,
+            "{ep} m, {ev} m/s, {ea} deg"
+        );
+        std::fs::remove_dir_all(&out).ok();
+    }
 }

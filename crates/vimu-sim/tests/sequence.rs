@@ -5,8 +5,8 @@
 mod common;
 use common::*;
 
-use vimu_core::{Euler, Geodetic, IncrementSample, Mechanizer, NavState, earth::geodetic_to_ecef};
-use vimu_io::{ImuRole, Sequence, TruthSample};
+use vimu_core::Euler;
+use vimu_io::{ImuRole, Sequence};
 
 /// A drive with a static start, a climb, turns both ways and a stop.
 const ROUTE: &str = r#"
@@ -45,39 +45,6 @@ speed_kmh = 60.0
 grade_pct = -2.0
 scene = "open_sky"
 "#;
-
-fn nav(t: &TruthSample) -> NavState {
-    NavState {
-        t: t.t,
-        pos: Geodetic::new(t.lat, t.lon, t.h),
-        vel_ned: t.vel_ned,
-        att: Euler::new(t.roll, t.pitch, t.yaw).to_quat(),
-    }
-}
-
-/// Pure mechanization of the ideal IMU from the first truth sample; largest position (m),
-/// velocity (m/s) and attitude (deg) errors against truth.
-fn round_trip(seq: &Sequence) -> (f64, f64, f64) {
-    let ideal = seq.read_imu(ImuRole::Ideal).unwrap().unwrap();
-    let incs: Vec<IncrementSample> = ideal.to_increments(0.005).unwrap();
-    let truth = seq.read_truth().unwrap().unwrap();
-    assert_eq!(truth.len(), incs.len() + 1);
-    let mut m = Mechanizer::new(nav(&truth[0]));
-    let (mut ep, mut ev, mut ea) = (0.0f64, 0.0f64, 0.0f64);
-    for (k, inc) in incs.iter().enumerate() {
-        let s = *m.update(inc).unwrap();
-        let tr = nav(&truth[k + 1]);
-        assert!((s.t - tr.t).abs() < 1e-9);
-        ep = ep.max((geodetic_to_ecef(&s.pos) - geodetic_to_ecef(&tr.pos)).norm());
-        ev = ev.max((s.vel_ned - tr.vel_ned).norm());
-        ea = ea.max(
-            vimu_core::attitude::attitude_error(&s.att, &tr.att)
-                .norm()
-                .to_degrees(),
-        );
-    }
-    (ep, ev, ea)
-}
 
 #[test]
 fn ideal_imu_mechanizes_back_to_truth_fast() {

@@ -2,6 +2,8 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
+use vimu_core::{Euler, Geodetic, IncrementSample, Mechanizer, NavState, earth::geodetic_to_ecef};
+use vimu_io::{ImuRole, Sequence, TruthSample};
 use vimu_sim::{Scenario, SimContext};
 
 pub fn scenarios() -> PathBuf {
@@ -64,4 +66,37 @@ antenna_lever_arm_m = [0.2, 0.0, -1.45]
 {extra}
 "#
     ))
+}
+
+fn nav_state(t: &TruthSample) -> NavState {
+    NavState {
+        t: t.t,
+        pos: Geodetic::new(t.lat, t.lon, t.h),
+        vel_ned: t.vel_ned,
+        att: Euler::new(t.roll, t.pitch, t.yaw).to_quat(),
+    }
+}
+
+/// Pure mechanization of the ideal IMU from the first truth sample; largest position (m),
+/// velocity (m/s) and attitude (deg) errors against truth.
+pub fn round_trip(seq: &Sequence) -> (f64, f64, f64) {
+    let ideal = seq.read_imu(ImuRole::Ideal).unwrap().unwrap();
+    let incs: Vec<IncrementSample> = ideal.to_increments(0.005).unwrap();
+    let truth = seq.read_truth().unwrap().unwrap();
+    assert_eq!(truth.len(), incs.len() + 1);
+    let mut m = Mechanizer::new(nav_state(&truth[0]));
+    let (mut ep, mut ev, mut ea) = (0.0f64, 0.0f64, 0.0f64);
+    for (k, inc) in incs.iter().enumerate() {
+        let s = *m.update(inc).unwrap();
+        let tr = nav_state(&truth[k + 1]);
+        assert!((s.t - tr.t).abs() < 1e-9);
+        ep = ep.max((geodetic_to_ecef(&s.pos) - geodetic_to_ecef(&tr.pos)).norm());
+        ev = ev.max((s.vel_ned - tr.vel_ned).norm());
+        ea = ea.max(
+            vimu_core::attitude::attitude_error(&s.att, &tr.att)
+                .norm()
+                .to_degrees(),
+        );
+    }
+    (ep, ev, ea)
 }
