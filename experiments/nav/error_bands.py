@@ -62,6 +62,26 @@ def write_increments(path, t_dt, inc):
             f.write(",".join(repr(float(v)) for v in (t, dt, *r)) + "\n")
 
 
+def vimu_binary(given):
+    """The vimu binary: `given`, or a release build of the checkout."""
+    if given is not None:
+        return given
+    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    subprocess.run(["cargo", "build", "--release", "-q", "--bin", "vimu"], cwd=ROOT, check=True)
+    return target / "release" / "vimu"
+
+
+def nav_rms(vimu, seq, imu, model, out, extra=()):
+    """`vimu nav --solver ekf` on one IMU stream; RMS of E, N, U (m) and yaw, pitch, roll (deg)."""
+    argv = [str(vimu), "nav", "--sequence", str(seq), "--imu", str(imu), "--solver", "ekf",
+            "--error-model", model, "--out", str(out), *extra]
+    r = subprocess.run(argv, capture_output=True, text=True)
+    if r.returncode != 0:
+        sys.exit(f"vimu nav failed on {imu}:\n{r.stderr}")
+    m = json.loads((Path(out) / "metrics.json").read_text())["rms"]
+    return [m[k] for k in ("e", "n", "u", "yaw", "pitch", "roll")]
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("seq", type=Path)
@@ -76,10 +96,7 @@ def main():
         sys.exit("give --outage-every and --outage-length together")
     if any(not (s > 0 and np.isfinite(s)) for s in a.span):
         sys.exit(f"--span {a.span}: every span must be a positive number of seconds")
-    if a.bin is None:
-        target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-        subprocess.run(["cargo", "build", "--release", "-q", "--bin", "vimu"], cwd=ROOT, check=True)
-        a.bin = target / "release" / "vimu"
+    a.bin = vimu_binary(a.bin)
     low_p, ideal_p = a.seq / "imu_lowcost.csv", a.seq / "imu_ideal_lowcost.csv"
     for f in (low_p, ideal_p):
         if not f.is_file():
@@ -99,23 +116,14 @@ def main():
             write_increments(f, t_dt, ideal[:, 2:] + err)
             streams.append((name, str(f)))
 
+    extra = []
+    if a.outage_every is not None:
+        extra = ["--outage-every", str(a.outage_every), "--outage-length", str(a.outage_length)]
     rows = {}
     for name, imu in streams:
         out = a.out / "nav" / name.replace(" ", "_")
-        argv = [str(a.bin), "nav", "--sequence", str(a.seq), "--imu", imu, "--solver", "ekf",
-                "--error-model", a.error_model, "--out", str(out)]
-        if a.outage_every is not None:
-            argv += ["--outage-every", str(a.outage_every), "--outage-length", str(a.outage_length)]
-        r = subprocess.run(argv, capture_output=True, text=True)
-        if r.returncode != 0:
-            sys.exit(f"vimu nav failed on {name}:\n{r.stderr}")
-        m = json.loads((out / "metrics.json").read_text())
-        rows[name] = m
+        rows[name] = nav_rms(a.bin, a.seq, imu, a.error_model, out, extra)
         print(f"{name}: done", file=sys.stderr)
-
-    def rms(m):
-        r = m["rms"]
-        return [r[k] for k in ("e", "n", "u", "yaw", "pitch", "roll")]
 
     lines = [
         f"EKF (`--error-model {a.error_model}`) on `{a.seq}`"
@@ -126,8 +134,7 @@ def main():
         "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     table = {}
-    for name, m in rows.items():
-        v = rms(m)
+    for name, v in rows.items():
         h = float(np.hypot(v[0], v[1]))
         table[name] = {"rms": v, "horizontal_rms_m": h}
         lines.append(f"| {name} | {v[0]:.3f} | {v[1]:.3f} | {v[2]:.3f} | {h:.3f} | {v[3]:.4f} | {v[4]:.4f} | {v[5]:.4f} |")

@@ -19,8 +19,6 @@ error-free IMU, which only a simulation has. Results: DIR/table.md, DIR/table.js
 
 import argparse
 import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -28,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / ".deps" / "py"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
-from error_bands import read_increments, write_increments  # noqa: E402
+from error_bands import nav_rms, read_increments, vimu_binary, write_increments  # noqa: E402
 
 CHANNELS = ["gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z"]
 
@@ -50,16 +48,6 @@ def block_means(x, n):
     return x[: m * n].reshape(m, n, x.shape[1]).mean(axis=1)
 
 
-def nav(vimu, seq, imu, model, out):
-    argv = [str(vimu), "nav", "--sequence", str(seq), "--imu", str(imu), "--solver", "ekf",
-            "--error-model", model, "--out", str(out)]
-    r = subprocess.run(argv, capture_output=True, text=True)
-    if r.returncode != 0:
-        sys.exit(f"vimu nav failed on {imu}:\n{r.stderr}")
-    m = json.loads((Path(out) / "metrics.json").read_text())["rms"]
-    return [m[k] for k in ("e", "n", "u", "yaw", "pitch", "roll")]
-
-
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("data", type=Path)
@@ -76,10 +64,7 @@ def main():
     if not train or not tests:
         sys.exit(f"{a.data}: needs sequence folders under train/ and test/")
     test = a.data / "test" / a.test if a.test else tests[0]
-    if a.bin is None:
-        target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-        subprocess.run(["cargo", "build", "--release", "-q", "--bin", "vimu"], cwd=ROOT, check=True)
-        a.bin = target / "release" / "vimu"
+    a.bin = vimu_binary(a.bin)
 
     xs, es = [], []
     for seq in train:
@@ -104,9 +89,9 @@ def main():
     corrected = a.out / "corrected.csv"
     write_increments(corrected, low[:, :2], low[:, 2:] - fit * low[:, 1:2])
     rows = {
-        "raw": nav(a.bin, test, "lowcost", a.error_model, a.out / "nav_raw"),
-        "calibrated": nav(a.bin, test, corrected, a.error_model, a.out / "nav_calibrated"),
-        "ideal": nav(a.bin, test, "ideal-lowcost", a.error_model, a.out / "nav_ideal"),
+        "raw": nav_rms(a.bin, test, "lowcost", a.error_model, a.out / "nav_raw"),
+        "calibrated": nav_rms(a.bin, test, corrected, a.error_model, a.out / "nav_calibrated"),
+        "ideal": nav_rms(a.bin, test, "ideal-lowcost", a.error_model, a.out / "nav_ideal"),
     }
     lines = [
         f"Linear calibration fitted on {len(train)} training sequences ({len(x)} blocks of "

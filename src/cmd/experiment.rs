@@ -92,10 +92,14 @@ fn airborne(a: AirborneArgs) -> Result<()> {
     let quick = PaperConfig::quick();
     let mut gen_cfg = quick.generate.clone();
     if let Some(k) = a.keep_lowcost {
-        if !(k.is_finite() && k >= 0.0) {
-            anyhow::bail!("--keep-lowcost {k}: must be a finite number of seconds >= 0");
-        }
         gen_cfg.keep_lowcost_s = k;
+        let with = PaperConfig {
+            generate: gen_cfg.clone(),
+            ..quick
+        };
+        with.check()
+            .map_err(anyhow::Error::msg)
+            .with_context(|| format!("--keep-lowcost {k}"))?;
     }
     let scenario = vimu_sim::Scenario::load(&a.scenario)?;
     let seed = a.seed.unwrap_or(scenario.seed);
