@@ -98,7 +98,11 @@ fn bad_scenario_is_refused_with_its_file_named() {
     let text =
         std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/city_drive.toml"))
             .unwrap()
-            .replace("radius_m = 15.0", "radius_m = 2.0");
+            .replace("radius_m = 15.0", "radius_m = 2.0")
+            .replace(
+                "com_offset_m = [0.00015, 0.0, 0.0]",
+                "com_offset_m = [0.3, 0.0, 0.0]",
+            );
     std::fs::write(&f, text).unwrap();
     let o = vimu()
         .args(["simulate", "--scenario"])
@@ -109,7 +113,10 @@ fn bad_scenario_is_refused_with_its_file_named() {
         .unwrap();
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("bad.toml") && err.contains("radius_m"), "{err}");
+    assert!(
+        err.contains("bad.toml") && err.contains("radius_m") && err.contains("com_offset_m"),
+        "{err}"
+    );
     assert!(!dir.join("out").exists());
     for bad in [&["--shard", "0/3"][..], &["--scale", "2"][..]] {
         let o = vimu()

@@ -52,15 +52,19 @@ fn mount_xml(out: &mut String, role: &str, spec: &SensorSpec) {
             rot_freq_hz,
             damping_ratio,
             mass_kg,
+            com_offset_m,
         }) => {
-            // A box of half-sizes (a, a, 0.6a) with the given mass; its principal inertias
-            // set the hinge stiffnesses for the rotational resonance.
+            // A box of half-sizes (a, a, 0.6a) with the given mass, its centre at the mass
+            // centre offset; its inertias about the hinge axes (through the sensing point,
+            // parallel-axis terms included) set the hinge stiffnesses, so each rotational
+            // resonance is the asked one with the other joints held.
             let a = 0.03;
             let h = [a, a, 0.6 * a];
+            let e = f * Vector3::from(com_offset_m);
             let inertia = [
-                mass_kg * (h[1] * h[1] + h[2] * h[2]) / 3.0,
-                mass_kg * (h[0] * h[0] + h[2] * h[2]) / 3.0,
-                mass_kg * (h[0] * h[0] + h[1] * h[1]) / 3.0,
+                mass_kg * (h[1] * h[1] + h[2] * h[2]) / 3.0 + mass_kg * (e.y * e.y + e.z * e.z),
+                mass_kg * (h[0] * h[0] + h[2] * h[2]) / 3.0 + mass_kg * (e.x * e.x + e.z * e.z),
+                mass_kg * (h[0] * h[0] + h[1] * h[1]) / 3.0 + mass_kg * (e.x * e.x + e.y * e.y),
             ];
             let tau = 2.0 * std::f64::consts::PI;
             let rot = rot_freq_hz.unwrap_or(freq_hz.map(|f| 1.3 * f));
@@ -85,9 +89,15 @@ fn mount_xml(out: &mut String, role: &str, spec: &SensorSpec) {
                     "        <joint name=\"mount_{role}_r{i}\" type=\"hinge\" axis=\"{axis}\" stiffness=\"{kr:.9}\" damping=\"{cr:.9}\"/>"
                 );
             }
+            // No pos attribute without an offset, so that such models read as before.
+            let at = if e == Vector3::zeros() {
+                String::new()
+            } else {
+                format!(" pos=\"{:.6} {:.6} {:.6}\"", e.x, e.y, e.z)
+            };
             let _ = writeln!(
                 out,
-                "        <geom type=\"box\" size=\"{} {} {}\" mass=\"{mass_kg}\"/>",
+                "        <geom type=\"box\" size=\"{} {} {}\"{at} mass=\"{mass_kg}\"/>",
                 h[0], h[1], h[2]
             );
             let _ = writeln!(out, "        <site name=\"{site}\" size=\"0.02\"/>");
@@ -129,4 +139,86 @@ pub fn complete(
     Ok(template
         .replacen(MOUNTS_MARKER, &mounts, 1)
         .replacen(SENSORS_MARKER, &sens, 1))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mujoco_run::SiteImu;
+    use crate::scenario::{OutputKind, SensorRole};
+
+    fn bracket(com_offset_m: [f64; 3]) -> SensorSpec {
+        SensorSpec {
+            role: SensorRole::Lowcost,
+            profile: "hguide-i300".into(),
+            lever_arm_m: [0.0; 3],
+            mounting_rpy_deg: [0.0; 3],
+            time_offset_s: 0.0,
+            bandwidth_hz: None,
+            mount: Some(MountSpec {
+                freq_hz: [70.0, 34.0, 44.0],
+                rot_freq_hz: Some([75.0, 52.0, 28.0]),
+                damping_ratio: 0.1,
+                mass_kg: 0.15,
+                com_offset_m,
+            }),
+            output: OutputKind::Increments,
+            unit_seed: None,
+        }
+    }
+
+    /// Settles the bracket on a base fixed in the world under gravity; the sensor's
+    /// site-to-world attitude.
+    fn settled_attitude(spec: &SensorSpec, tag: &str) -> UnitQuaternion<f64> {
+        let template = format!(
+            "<mujoco><option timestep=\"0.001\" gravity=\"0 0 -9.81\" integrator=\"implicitfast\"/>\
+             <worldbody><body name=\"base\">{MOUNTS_MARKER}</body></worldbody>\
+             <sensor>{SENSORS_MARKER}</sensor></mujoco>"
+        );
+        let xml = complete(&template, &[("lowcost", spec)], [0.0; 3], None).unwrap();
+        let path = std::env::temp_dir().join(format!("vimu-mjcf-{}-{tag}.xml", std::process::id()));
+        std::fs::write(&path, xml).unwrap();
+        let imu = SiteImu::from_file(&path, "imu_lowcost", "imu_lowcost_acc", "imu_lowcost_gyro");
+        std::fs::remove_file(&path).ok();
+        imu.unwrap().run(&[], 4000, 4000).unwrap()[0].att
+    }
+
+    #[test]
+    fn an_offset_mass_centre_tilts_the_sensor_by_the_gravity_torque_over_the_hinge_stiffness() {
+        // Mass centre 1 cm ahead of the joints (FRD x = MuJoCo x): gravity's torque m g e about
+        // the sensor's y axis against the pitch hinge's stiffness I_y ω², with I_y the box's
+        // inertia plus m e² (parallel axes), so the pitch mode keeps its 52 Hz.
+        let (m, e, a) = (0.15, 0.01, 0.03);
+        let inertia = m * (a * a + (0.6 * a) * (0.6 * a)) / 3.0 + m * e * e;
+        let k = inertia * (2.0 * std::f64::consts::PI * 52.0f64).powi(2);
+        let expect = m * 9.81 * e / k;
+        let (roll, pitch, yaw) = settled_attitude(&bracket([e, 0.0, 0.0]), "offset").euler_angles();
+        assert!(
+            (pitch / expect - 1.0).abs() < 1e-3,
+            "pitch {pitch:e} rad, expected {expect:e}"
+        );
+        assert!(
+            roll.abs() < 1e-9 && yaw.abs() < 1e-9,
+            "roll {roll:e}, yaw {yaw:e}"
+        );
+        // Without the offset gravity only translates the sensor.
+        let level = settled_attitude(&bracket([0.0; 3]), "level");
+        assert!(level.angle() < 1e-9, "{}", level.angle());
+    }
+
+    #[test]
+    fn a_zero_offset_writes_the_bracket_as_before_offsets_existed() {
+        // Data sets made before com_offset_m existed must come out byte-identical: no geom
+        // position, and stiffnesses from the box's own inertia.
+        let mut out = String::new();
+        mount_xml(&mut out, "lowcost", &bracket([0.0; 3]));
+        let geom = out.lines().find(|l| l.contains("<geom")).unwrap();
+        assert_eq!(
+            geom.trim(),
+            "<geom type=\"box\" size=\"0.03 0.03 0.018\" mass=\"0.15\"/>"
+        );
+        let r2 = out.lines().find(|l| l.contains("mount_lowcost_r2")).unwrap();
+        let kz = 0.15 * (0.03f64 * 0.03 + 0.03 * 0.03) / 3.0 * (2.0 * std::f64::consts::PI * 28.0f64).powi(2);
+        assert!(r2.contains(&format!("stiffness=\"{kz:.9}\"")), "{r2}");
+    }
 }

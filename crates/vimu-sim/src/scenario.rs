@@ -110,10 +110,20 @@ pub struct MountSpec {
     /// Mass of the sensor with its board, kg.
     #[serde(default = "default_mount_mass")]
     pub mass_kg: f64,
+    /// From the sensing point (where the joints act) to the mass centre of sensor and board,
+    /// in the sensor's axes (FRD), m. A cantilevered bracket carries its load off its elastic
+    /// centre, so base translation also rocks it: lateral vibration then turns the sensor
+    /// about its vertical axis. Zero (the default): translation and rotation uncoupled.
+    #[serde(default, skip_serializing_if = "is_zero3")]
+    pub com_offset_m: [f64; 3],
 }
 
 fn default_mount_mass() -> f64 {
     0.2
+}
+
+fn is_zero3(v: &[f64; 3]) -> bool {
+    v.iter().all(|x| *x == 0.0)
 }
 
 /// The role of a simulated IMU in the sequence.
@@ -442,6 +452,12 @@ impl Scenario {
                 }
                 if !(fin(m.mass_kg) && m.mass_kg >= 0.01 && m.mass_kg <= 50.0) {
                     bad.push(format!("sensor {n}: mount mass_kg must be within 0.01..50"));
+                }
+                let e = m.com_offset_m;
+                if !(e.iter().all(|x| fin(*x)) && e.iter().map(|x| x * x).sum::<f64>() <= 0.1 * 0.1) {
+                    bad.push(format!(
+                        "sensor {n}: mount com_offset_m {e:?} must be finite with a length <= 0.1 m"
+                    ));
                 }
             }
         }
