@@ -4,7 +4,8 @@
 //! its ideal IMU) and the geometry (its ideal minus the reference's ideal IMU).
 //!
 //! `cargo run --release -p vimu-sim --example pair_diff -- [SCALE] [OUT]`
-//! (SCALE 1.0 = the full 1783 s; OUT default: a temporary folder, removed afterwards).
+//! (SCALE 1.0 = the full 1783 s; OUT default: a temporary folder, removed afterwards);
+//! `... -- SCALE physics [rigid] [nocontact] [noconstraint]` times MuJoCo and control alone.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -38,16 +39,38 @@ fn thread_cpu_s() -> f64 {
 }
 
 /// MuJoCo stepping and control alone (no splines, sensors or files), for the speed split.
-fn physics_only(sc: &vimu_sim::Scenario, root: &Path, seconds: f64) {
+/// `variants` take parts of the physics away to find what each costs (timing only: the car
+/// does not drive as it should without them): `rigid` bolts both IMUs to the chassis (12
+/// fewer DOF), `nocontact` disables contacts and gravity, `noconstraint` disables every
+/// constraint (contacts, joint limits), leaving MuJoCo's unconstrained forward dynamics.
+fn physics_only(sc: &vimu_sim::Scenario, root: &Path, seconds: f64, variants: &[String]) {
     use vimu_sim::rig::Platform;
     use vimu_sim::scenario::SensorRole;
     let file = root.join("vehicles/car.xml");
+    let (mut lowcost, mut reference) = (
+        sc.sensor(SensorRole::Lowcost).clone(),
+        sc.sensor(SensorRole::Reference).clone(),
+    );
+    let mut flags = String::new();
+    for v in variants {
+        match v.as_str() {
+            "rigid" => (lowcost.mount, reference.mount) = (None, None),
+            "nocontact" => flags.push_str(r#"<flag contact="disable" gravity="disable"/>"#),
+            "noconstraint" => flags.push_str(r#"<flag constraint="disable"/>"#),
+            other => panic!("unknown physics variant {other:?} (rigid, nocontact, noconstraint)"),
+        }
+    }
+    let mut template = std::fs::read_to_string(&file).unwrap();
+    if !flags.is_empty() {
+        let start = template
+            .find("<option ")
+            .expect("car.xml has an <option> element");
+        let end = start + template[start..].find("/>").expect("<option .../> is empty");
+        template.replace_range(end..end + 2, &format!(">{flags}</option>"));
+    }
     let xml = vimu_sim::mjcf::complete(
-        &std::fs::read_to_string(&file).unwrap(),
-        &[
-            ("lowcost", sc.sensor(SensorRole::Lowcost)),
-            ("reference", sc.sensor(SensorRole::Reference)),
-        ],
+        &template,
+        &[("lowcost", &lowcost), ("reference", &reference)],
         sc.gnss.antenna_lever_arm_m,
         None,
     )
@@ -92,7 +115,7 @@ fn main() {
         scenarios_root: root.clone(),
     };
     if args.get(2).map(String::as_str) == Some("physics") {
-        physics_only(&job.scenario, &root, job.duration_s);
+        physics_only(&job.scenario, &root, job.duration_s, &args[3..]);
         return;
     }
     let (start, cpu0) = (Instant::now(), thread_cpu_s());
