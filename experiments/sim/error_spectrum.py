@@ -46,6 +46,9 @@ def main():
     p.add_argument("--b", default="reference")
     p.add_argument("--bands", type=float, nargs="+", default=[0, 5, 20, 35, 50, 80, 100])
     args = p.parse_args()
+    for role in (args.a, args.b):
+        if not (args.seq / f"imu_{role}.csv").is_file():
+            sys.exit(f"{args.seq / f'imu_{role}.csv'}: no such file (roles: lowcost, reference, ideal, ideal_lowcost)")
     a = read_increments(args.seq / f"imu_{args.a}.csv")
     b = read_increments(args.seq / f"imu_{args.b}.csv")
     if len(a) != len(b) or not np.array_equal(a[:, 0], b[:, 0]):
@@ -53,7 +56,7 @@ def main():
     dt = float(np.median(a[:, 1]))
     edges = sorted(args.bands)
     if len(edges) < 2 or edges[-1] > 0.5 / dt + 1e-9:
-        sys.exit(f"--bands needs at least two edges, the last at most the Nyquist frequency {0.5 / dt} Hz")
+        sys.exit(f"--bands needs at least two edges, the last at most the Nyquist frequency {0.5 / dt:.6g} Hz")
     d = a[:, 2:] / a[:, 1:2] - b[:, 2:] / b[:, 1:2]
     heads = [f"{lo:g}-{hi:g} Hz" for lo, hi in zip(edges[:-1], edges[1:])]
     print(f"{args.seq}: imu_{args.a} - imu_{args.b}, {len(d)} samples at {1 / dt:g} Hz\n")
