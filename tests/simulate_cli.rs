@@ -129,3 +129,51 @@ fn bad_scenario_is_refused_with_its_file_named() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn an_unstable_vehicle_model_stops_the_run_naming_the_file_and_the_joint() {
+    // Struts a hundred thousand times too stiff for the 1 ms step: MuJoCo warns and resets its
+    // state to the initial one within steps, and carries on; the simulator must stop instead
+    // of writing data with the reset spliced in. Run from the temporary folder, where MuJoCo
+    // also writes its MUJOCO_LOG.TXT.
+    let dir = tmp("unstable");
+    std::fs::create_dir_all(&dir).unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let car = std::fs::read_to_string(root.join("scenarios/vehicles/car.xml")).unwrap();
+    assert!(car.contains("stiffness=\"24000\""));
+    std::fs::write(
+        dir.join("stiff_car.xml"),
+        car.replace("stiffness=\"24000\"", "stiffness=\"2.4e9\""),
+    )
+    .unwrap();
+    let scenario = std::fs::read_to_string(root.join("scenarios/city_drive.toml")).unwrap();
+    let name = "name = \"city-drive\"\n";
+    assert!(scenario.contains(name));
+    std::fs::write(
+        dir.join("s.toml"),
+        scenario.replacen(name, &format!("{name}model = \"stiff_car.xml\"\n"), 1),
+    )
+    .unwrap();
+    let o = vimu()
+        .current_dir(&dir)
+        .args([
+            "simulate",
+            "--scenario",
+            "s.toml",
+            "--out",
+            "out",
+            "--duration",
+            "5",
+        ])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("stiff_car.xml") && err.contains("unstable") && err.contains("joint \"susp_"),
+        "{err}"
+    );
+    let out = dir.join("out");
+    assert!(!out.exists() || files(&out).is_empty(), "{:?}", files(&out));
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -57,6 +57,14 @@ pub enum SimError {
     Profile { file: PathBuf, what: String },
     #[error("simulation diverged at t = {t} s (non-finite state)")]
     Diverged { t: f64 },
+    #[error(
+        "vehicle model {file}: MuJoCo found the simulation unstable {when} ({what}) and reset its state, so the run stops; a stiffer mount, contact or controller than the 1 ms step can integrate is the usual cause"
+    )]
+    Unstable {
+        file: PathBuf,
+        when: String,
+        what: String,
+    },
     #[error("truth trajectory: {0}")]
     Trajectory(#[from] vimu_core::TrajectoryError),
     #[error(transparent)]

@@ -47,6 +47,7 @@ pub(crate) struct Rig {
     pub dt: f64,
     imu: [(usize, usize, usize); 2],
     antenna: (usize, usize),
+    model_file: std::path::PathBuf,
 }
 
 fn mat(m: &[f64; 9]) -> Matrix3<f64> {
@@ -98,11 +99,51 @@ impl Rig {
             dt,
             imu,
             antenna,
+            model_file: model_file.to_path_buf(),
         })
     }
 
     pub fn model(&self) -> &MjModel {
         self.data.model()
+    }
+
+    /// One `mj_step`. MuJoCo does not fail on a bad position, velocity or acceleration: it
+    /// warns, resets the state to the model's initial one and carries on, which would splice a
+    /// jump back to the start into the data. That is an error here, naming the degree of
+    /// freedom. `t` is the scenario time of the state before the step, for the message.
+    pub fn step(&mut self, t: f64) -> Result<(), SimError> {
+        self.data.step();
+        let bad = [
+            (MjtWarning::mjWARN_BADQPOS, "position"),
+            (MjtWarning::mjWARN_BADQVEL, "velocity"),
+            (MjtWarning::mjWARN_BADQACC, "acceleration"),
+        ];
+        for (w, quantity) in bad {
+            let stat = &self.data.warning()[w as usize];
+            if stat.number > 0 {
+                let dof = stat.lastinfo.max(0) as usize;
+                let joint = self
+                    .model()
+                    .dof_jntid()
+                    .get(dof)
+                    .and_then(|&j| {
+                        self.model()
+                            .id_to_name(MjtObjBase::mjOBJ_JOINT, j.max(0) as usize)
+                    })
+                    .unwrap_or("unnamed");
+                let when = if t < 0.0 {
+                    format!("while the vehicle settled, {:.3} s before the route starts", -t)
+                } else {
+                    format!("in the step from t = {t:.3} s")
+                };
+                return Err(SimError::Unstable {
+                    file: self.model_file.clone(),
+                    when,
+                    what: format!("bad {quantity} at degree of freedom {dof}, joint {joint:?}"),
+                });
+            }
+        }
+        Ok(())
     }
 
     pub fn id(&self, kind: MjtObjBase, name: &str, file: &std::path::Path) -> Result<usize, SimError> {
