@@ -319,9 +319,7 @@ impl Platform for Car {
     }
 
     fn step(&mut self) -> Result<StepRecord, SimError> {
-        self.rig.step(self.rig.data.time() - SETTLE_S)?;
-        // Derived quantities now belong to the state before the step.
-        let t = self.rig.data.time() - self.rig.dt - SETTLE_S;
+        let t = self.rig.step(SETTLE_S)?;
         let ant = self.rig.record(t, 0.0, self.engine_on)?;
         let ne = [ant.antenna_ned.x, ant.antenna_ned.y];
         let antenna_s = self.route.project(ne, self.s);

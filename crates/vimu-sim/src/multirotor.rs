@@ -281,8 +281,7 @@ impl Platform for Multirotor {
     }
 
     fn step(&mut self) -> Result<StepRecord, SimError> {
-        self.rig.step(self.rig.data.time() - SETTLE_S)?;
-        let t = self.rig.data.time() - self.rig.dt - SETTLE_S;
+        let t = self.rig.step(SETTLE_S)?;
         let rec = self.rig.record(t, 0.0, self.thrust.iter().any(|&x| x > 0.0))?;
         let ne = [rec.antenna_ned.x, rec.antenna_ned.y];
         let antenna_s = self.route.project(ne, self.s_ref);

@@ -107,11 +107,14 @@ impl Rig {
         self.data.model()
     }
 
-    /// One `mj_step`. MuJoCo does not fail on a bad position, velocity or acceleration: it
-    /// warns, resets the state to the model's initial one and carries on, which would splice a
-    /// jump back to the start into the data. That is an error here, naming the degree of
-    /// freedom. `t` is the scenario time of the state before the step, for the message.
-    pub fn step(&mut self, t: f64) -> Result<(), SimError> {
+    /// One `mj_step`; the scenario time (MuJoCo's minus the platform's settling time) of the
+    /// state before the step, which MuJoCo's derived quantities now belong to. MuJoCo does not
+    /// fail on a bad position, velocity or acceleration: it warns, resets the state to the
+    /// model's initial one and carries on, which would splice a jump back to the start into
+    /// the data. That is an error here, naming the degree of freedom.
+    pub fn step(&mut self, settle_s: f64) -> Result<f64, SimError> {
+        // Taken before the step too: a reset sets MuJoCo's clock back to zero.
+        let t = self.data.time() - settle_s;
         self.data.step();
         let bad = [
             (MjtWarning::mjWARN_BADQPOS, "position"),
@@ -143,7 +146,8 @@ impl Rig {
                 });
             }
         }
-        Ok(())
+        // As from the clock after the step (not `t` above), so that the stamps keep their bits.
+        Ok(self.data.time() - self.dt - settle_s)
     }
 
     pub fn id(&self, kind: MjtObjBase, name: &str, file: &std::path::Path) -> Result<usize, SimError> {
