@@ -27,6 +27,10 @@ pub struct Args {
     /// Suite: shorten every sequence (durations, route lengths, stops) by this factor.
     #[arg(long, default_value_t = 1.0)]
     scale: f64,
+    /// Suite: shorten the test split by this factor instead of --scale (1 = the test
+    /// sequences at full length beside a shortened training set).
+    #[arg(long)]
+    test_scale: Option<f64>,
     /// Suite: this shard only, K/N (1-based); N jobs with K = 1..N write every sequence once.
     #[arg(long)]
     shard: Option<Shard>,
@@ -94,6 +98,10 @@ pub fn run(args: Args) -> Result<()> {
             if !(args.scale.is_finite() && args.scale > 0.0 && args.scale <= 1.0) {
                 bail!("--scale {} must be within (0, 1]", args.scale);
             }
+            let test_scale = args.test_scale.unwrap_or(args.scale);
+            if !(test_scale.is_finite() && test_scale > 0.0 && test_scale <= 1.0) {
+                bail!("--test-scale {test_scale} must be within (0, 1]");
+            }
             if args.duration.is_some() {
                 bail!("--duration applies to --scenario; use --scale with --suite");
             }
@@ -113,7 +121,7 @@ pub fn run(args: Args) -> Result<()> {
                 scenarios_root: root,
             };
             let shard = args.shard.unwrap_or(Shard::all());
-            let jobs = suite.jobs(args.variants, args.scale, args.seed)?;
+            let jobs = suite.jobs_scaled(args.variants, args.scale, test_scale, args.seed)?;
             let mine: Vec<_> = jobs.into_iter().filter(|j| shard.takes(j.index)).collect();
             eprintln!(
                 "suite {}: {} sequences in shard {}/{}",

@@ -137,11 +137,25 @@ impl SuiteSpec {
 
     /// All jobs of the suite (entries × variants), before sharding.
     pub fn jobs(&self, variants: usize, scale: f64, seed: Option<u64>) -> Result<Vec<Job>, SimError> {
+        self.jobs_scaled(variants, scale, scale, seed)
+    }
+
+    /// The same, the `test` split shortened by `test_scale` and the others by `scale`: a quick
+    /// training set with a full-length test sequence. A sequence made at a scale is the same
+    /// whichever function made it.
+    pub fn jobs_scaled(
+        &self,
+        variants: usize,
+        scale: f64,
+        test_scale: f64,
+        seed: Option<u64>,
+    ) -> Result<Vec<Job>, SimError> {
         let seed = seed.unwrap_or(self.seed);
         let mut out = Vec::new();
         for v in 0..variants.max(1) {
             for e in &self.sequence {
                 let index = out.len();
+                let scale = if e.split == "test" { test_scale } else { scale };
                 let name = if v == 0 {
                     e.name.clone()
                 } else {

@@ -43,6 +43,28 @@ fn suite_has_table_ii_durations_and_scenes() {
 }
 
 #[test]
+fn a_test_scale_gives_the_full_length_test_beside_a_short_training_set() {
+    let s = suite();
+    let mixed = s.jobs_scaled(1, 0.05, 1.0, Some(5)).unwrap();
+    let short = s.jobs(1, 0.05, Some(5)).unwrap();
+    let full = s.jobs(1, 1.0, Some(5)).unwrap();
+    for (k, j) in mixed.iter().enumerate() {
+        // Each sequence is exactly the one its own scale makes (scenario, route, seed).
+        let want = if j.rel_dir.starts_with("test/") {
+            &full[k]
+        } else {
+            &short[k]
+        };
+        assert_eq!(j.rel_dir, want.rel_dir);
+        assert_eq!(j.duration_s, want.duration_s);
+        assert_eq!(j.scenario, want.scenario, "{}", j.rel_dir);
+    }
+    assert_eq!(mixed[8].rel_dir, "test/Data09");
+    assert_eq!(mixed[8].duration_s, 1783.0);
+    assert!((mixed[0].duration_s - 0.05 * 2283.0).abs() < 1e-9);
+}
+
+#[test]
 fn shards_give_disjoint_different_sequences() {
     let s = suite();
     let jobs = s.jobs(3, 0.01, Some(77)).unwrap();
