@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use vimu_io::ImuRole;
 use vimu_nav::pipeline::{
     ImuChoice, InitMode, RecordingConfig, RunSpec, Solver, eval_solutions, load_profile, load_truth,
-    scenario_from_files, scenario_from_sequence, write_outputs,
+    scenario_from_files, scenario_from_sequence_as, write_outputs,
 };
 use vimu_nav::{EarthHandling, ImuStochastic, InputConfig, SolveMode, read_solution};
 
@@ -20,6 +20,13 @@ pub struct Args {
     /// low-cost IMU. With --config: the IMU file.
     #[arg(long)]
     imu: String,
+    /// With --sequence: tell the filter the mounting and lever arm of this IMU of the sequence
+    /// (lowcost, reference, ideal, ideal-lowcost) instead of the processed IMU's own. For a
+    /// role, a user who never calibrated the IMU's geometry (the truth start is the IMU's true
+    /// state); for a file, whose axes and site the file is in (a virtual IMU trained on the
+    /// reference as recorded: reference).
+    #[arg(long, requires = "sequence")]
+    geometry: Option<String>,
     /// GNSS file of a recording (with --config).
     #[arg(long, requires = "config")]
     gnss: Option<PathBuf>,
@@ -61,6 +68,18 @@ pub struct Args {
     max_imu_gap: f64,
 }
 
+/// An IMU role of a sequence by its command-line name.
+fn role(name: &str) -> Option<ImuRole> {
+    Some(match name {
+        "lowcost" => ImuRole::Lowcost,
+        "reference" => ImuRole::Reference,
+        "ideal" => ImuRole::Ideal,
+        "ideal-lowcost" => ImuRole::IdealLowcost,
+        "virtual" => ImuRole::Virtual,
+        _ => return None,
+    })
+}
+
 pub fn run(a: Args) -> Result<()> {
     let input = InputConfig {
         max_imu_gap_s: a.max_imu_gap,
@@ -68,15 +87,17 @@ pub fn run(a: Args) -> Result<()> {
     };
     let scn = match (&a.sequence, &a.config) {
         (Some(dir), None) => {
-            let choice = match a.imu.as_str() {
-                "lowcost" => ImuChoice::Role(ImuRole::Lowcost),
-                "reference" => ImuChoice::Role(ImuRole::Reference),
-                "ideal" => ImuChoice::Role(ImuRole::Ideal),
-                "ideal-lowcost" => ImuChoice::Role(ImuRole::IdealLowcost),
-                "virtual" => ImuChoice::Role(ImuRole::Virtual),
-                f => ImuChoice::File(PathBuf::from(f)),
+            let choice = match role(&a.imu) {
+                Some(r) => ImuChoice::Role(r),
+                None => ImuChoice::File(PathBuf::from(&a.imu)),
             };
-            scenario_from_sequence(dir, &choice, &input)
+            let told = match a.geometry.as_deref() {
+                None => None,
+                Some(g) => Some(role(g).with_context(|| {
+                    format!("--geometry {g:?}: use lowcost, reference, ideal or ideal-lowcost")
+                })?),
+            };
+            scenario_from_sequence_as(dir, &choice, told, &input)
                 .with_context(|| format!("loading {}", dir.display()))?
         }
         (None, Some(cfg)) => {
@@ -140,6 +161,7 @@ pub fn run(a: Args) -> Result<()> {
         ("solver", a.solver.clone()),
         ("error_model", model_name.clone()),
         ("init", format!("{init:?}")),
+        ("geometry", a.geometry.clone().unwrap_or_else(|| "own".into())),
         ("outage", format!("{:?}", spec.outage)),
         ("version", env!("CARGO_PKG_VERSION").to_string()),
     ];

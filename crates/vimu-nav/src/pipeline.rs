@@ -60,6 +60,8 @@ pub struct Scenario {
     pub output_point: Vector3<f64>,
     /// Truth at the output point.
     pub truth: Option<Vec<TruthSample>>,
+    /// Where the processed IMU really is, when the filter was told another geometry.
+    pub true_geometry: Option<TrueGeometry>,
     pub repairs: Vec<String>,
     /// The filter model the data come with (recordings whose configuration gives noise).
     pub model: Option<ImuStochastic>,
@@ -69,6 +71,15 @@ pub struct Scenario {
 
 fn io(e: vimu_io::Error) -> NavError {
     NavError::Input(e.to_string())
+}
+
+/// The real geometry of an IMU whose filter was told another one.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrueGeometry {
+    /// The processed frame (the IMU axes turned by the told mounting) to the vehicle body frame.
+    pub to_vehicle: nalgebra::Matrix3<f64>,
+    /// The IMU's real site relative to the truth point, vehicle body frame, m.
+    pub imu_from_point: Vector3<f64>,
 }
 
 /// IMU of a sequence: a role, or a file standing in for the low-cost IMU (a virtual IMU).
@@ -84,13 +95,38 @@ pub fn scenario_from_sequence(
     choice: &ImuChoice,
     input: &InputConfig,
 ) -> Result<Scenario, NavError> {
+    scenario_from_sequence_as(dir, choice, None, input)
+}
+
+/// The same, the filter told the mounting and lever arm of the IMU entry `told` instead of the
+/// processed IMU's own (`vimu nav --geometry`):
+///
+/// - for a role, the IMU stays where it really is and only the filter is misinformed, as when
+///   a user navigates a sensor whose mounting and lever arm were never calibrated; the truth
+///   start (`--init truth`) is then the true state of that IMU, as an alignment converged on it
+///   would give, and the errors that remain are those of the wrong geometry;
+/// - for a file (a virtual IMU), `told` says whose axes and site the file is in, for example
+///   the reference's for a model trained on the reference as recorded.
+///
+/// The time offset always comes from the entry whose stamps the file carries (the role's own;
+/// for a file, the low-cost IMU's, which a virtual IMU keeps).
+pub fn scenario_from_sequence_as(
+    dir: &Path,
+    choice: &ImuChoice,
+    told: Option<ImuRole>,
+    input: &InputConfig,
+) -> Result<Scenario, NavError> {
     let seq = Sequence::open(dir).map_err(io)?;
-    let (entry, path) = match choice {
+    let entry_of = |r: ImuRole| {
+        seq.imu_entry(r)
+            .cloned()
+            .ok_or_else(|| NavError::Input(format!("sequence {} has no {r:?} IMU", dir.display())))
+    };
+    let (stamps, path) = match choice {
         ImuChoice::Role(r) => {
-            let e = seq
-                .imu_entry(*r)
-                .ok_or_else(|| NavError::Input(format!("sequence {} has no {r:?} IMU", dir.display())))?;
-            (e.clone(), seq.path_of(&e.file))
+            let e = entry_of(*r)?;
+            let p = seq.path_of(&e.file);
+            (e, p)
         }
         ImuChoice::File(f) => {
             let e = seq
@@ -100,24 +136,39 @@ pub fn scenario_from_sequence(
             (e.clone(), f.clone())
         }
     };
+    let told_entry = match told {
+        Some(r) => entry_of(r)?,
+        None => stamps.clone(),
+    };
+    // Where the processed IMU really is: a role's own entry; a file is where it is said to be.
+    let real = match choice {
+        ImuChoice::Role(_) => stamps.clone(),
+        ImuChoice::File(_) => told_entry.clone(),
+    };
     let series = vimu_io::read_imu(&path).map_err(io)?;
     let incs = series
         .to_increments(1.0 / seq.meta.rate_hz)
         .map_err(|e| NavError::Input(format!("{}: {e}", path.display())))?;
-    let c = mounting_dcm(&[entry.mounting_rpy_deg]);
-    let imu = to_vehicle_frame(&incs, &c, entry.time_offset_s);
+    let c = mounting_dcm(&[told_entry.mounting_rpy_deg]);
+    let imu = to_vehicle_frame(&incs, &c, stamps.time_offset_s);
     let gnss_entry = seq
         .meta
         .gnss
         .as_ref()
         .ok_or_else(|| NavError::Input(format!("sequence {} has no GNSS", dir.display())))?;
     let gnss = seq.read_gnss().map_err(io)?.unwrap_or_default();
-    let imu_lever = Vector3::from(entry.lever_arm_m);
+    let imu_lever = Vector3::from(told_entry.lever_arm_m);
     let ant = Vector3::from(gnss_entry.antenna_lever_arm_m);
     let (truth, point) = match seq.truth_point() {
         Some((arm, _)) => (seq.read_truth().map_err(io)?, Vector3::from(arm)),
         None => (None, Vector3::zeros()),
     };
+    let misinformed =
+        real.mounting_rpy_deg != told_entry.mounting_rpy_deg || real.lever_arm_m != told_entry.lever_arm_m;
+    let true_geometry = misinformed.then(|| TrueGeometry {
+        to_vehicle: mounting_dcm(&[real.mounting_rpy_deg]) * c.transpose(),
+        imu_from_point: Vector3::from(real.lever_arm_m) - point,
+    });
     let p = prepare(imu, gnss, input)?;
     Ok(Scenario {
         imu: p.imu,
@@ -125,6 +176,7 @@ pub fn scenario_from_sequence(
         lever_arm: ant - imu_lever,
         output_point: point - imu_lever,
         truth,
+        true_geometry,
         repairs: p.repairs,
         model: None,
         align_min_speed: 3.0,
@@ -284,6 +336,7 @@ pub fn scenario_from_files(
         lever_arm: Vector3::from(cfg.gnss.antenna_lever_arm_m) - imu_lever,
         output_point: -imu_lever,
         truth: None,
+        true_geometry: None,
         repairs: p.repairs,
         model,
         align_min_speed: cfg.align_min_speed_m_s,
@@ -353,10 +406,21 @@ fn truth_initial(s: &Scenario) -> Result<InitialState, NavError> {
         .iter()
         .find(|x| x.t >= t0)
         .ok_or_else(|| NavError::Input("truth ends before the IMU starts".into()))?;
-    let att = Euler::new(tr.roll, tr.pitch, tr.yaw).to_quat();
+    let vehicle = Euler::new(tr.roll, tr.pitch, tr.yaw).to_quat();
+    // The filter starts from the true state of the IMU it processes.
+    let (att, offset) = match &s.true_geometry {
+        None => (vehicle, vehicle * (-s.output_point)),
+        Some(g) => (
+            vehicle
+                * nalgebra::UnitQuaternion::from_rotation_matrix(
+                    &nalgebra::Rotation3::from_matrix_unchecked(g.to_vehicle),
+                ),
+            vehicle * g.imu_from_point,
+        ),
+    };
     let at_point = vimu_core::Geodetic::new(tr.lat, tr.lon, tr.h);
-    let pos = vimu_core::earth::from_ned_offset(&at_point, &(att * (-s.output_point)))
-        .map_err(|e| NavError::Input(e.to_string()))?;
+    let pos =
+        vimu_core::earth::from_ned_offset(&at_point, &offset).map_err(|e| NavError::Input(e.to_string()))?;
     Ok(InitialState {
         state: NavState {
             t: tr.t,
