@@ -38,6 +38,10 @@ pub struct ImuArgs {
     /// Length of the plotted window, s.
     #[arg(long, default_value_t = 0.2)]
     window_length: f64,
+    /// Where the reference is seen from, as the model was trained (`[data] geometry`):
+    /// lowcost (moved into the low-cost IMU's axes and site) or as-recorded.
+    #[arg(long, default_value = "lowcost")]
+    geometry: vimu_model::config::Geometry,
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -52,6 +56,7 @@ fn run_imu(a: ImuArgs) -> Result<()> {
         &a.sequence,
         &a.virtual_file,
         &a.out,
+        a.geometry,
         a.window_start,
         a.window_length,
     )

@@ -71,7 +71,14 @@ pub fn run(a: Args) -> Result<()> {
         cfg.train.seed = s;
     }
     cfg.validate()?;
-    let data = TrainData::load(&a.data).with_context(|| format!("reading data set {}", a.data.display()))?;
+    // A resumed run keeps the geometry its checkpoint was trained with.
+    let geometry = if a.resume {
+        vimu_model::Checkpoint::read(&a.out)?.config.data.geometry
+    } else {
+        cfg.data.geometry
+    };
+    let data = TrainData::load_as(&a.data, geometry)
+        .with_context(|| format!("reading data set {}", a.data.display()))?;
     if data.any_interpolated() {
         eprintln!(
             "note: reference stamps differ from the low-cost stamps in some sequences; the reference was linearly interpolated onto the low-cost stamps"
@@ -80,6 +87,11 @@ pub fn run(a: Args) -> Result<()> {
     if data.train.iter().chain(&data.val).any(|s| s.moved) {
         eprintln!(
             "note: the IMUs differ in mounting or lever arm; the reference was moved into the low-cost IMU's axes and site (the virtual IMU keeps the low-cost geometry)"
+        );
+    }
+    if geometry == vimu_model::config::Geometry::AsRecorded {
+        eprintln!(
+            "note: [data] geometry = \"as_recorded\": the target is the reference as recorded, in its own axes and at its own site; navigate the virtual IMU with the reference's mounting and lever arm (vimu nav --geometry reference)"
         );
     }
     let n: usize = data.train.iter().map(|s| s.len()).sum();

@@ -176,12 +176,40 @@ pub enum Target {
     Reference,
 }
 
+/// Where the target IMU is seen from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Geometry {
+    /// The reference moved into the low-cost IMU's axes and site (rigid body), so the pair
+    /// differs by sensor error only and the virtual IMU drops into a filter configured for the
+    /// raw file.
+    #[default]
+    Lowcost,
+    /// The reference as recorded, in its own axes and at its own site (the paper's x₀): the
+    /// model must also learn the fixed rotation and lever-arm terms between the two IMUs, and
+    /// the virtual IMU is navigated with the reference's mounting and lever arm.
+    AsRecorded,
+}
+
+impl std::str::FromStr for Geometry {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "lowcost" => Ok(Geometry::Lowcost),
+            "as_recorded" | "as-recorded" => Ok(Geometry::AsRecorded),
+            _ => Err(format!("geometry {s:?}: use lowcost or as_recorded")),
+        }
+    }
+}
+
 /// Windows and augmentation (Section IV-A).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct DataConfig {
     /// What x₀ is.
     pub target: Target,
+    /// Where the target is seen from.
+    pub geometry: Geometry,
     /// Window length L (samples).
     pub window: usize,
     /// Training stride (samples).
@@ -194,6 +222,7 @@ impl Default for DataConfig {
     fn default() -> Self {
         DataConfig {
             target: Target::Residual,
+            geometry: Geometry::Lowcost,
             window: 200,
             stride: 50,
             bias_offset: true,

@@ -10,7 +10,8 @@
 //! says so), the reference is moved into the low-cost IMU's axes and site first (rigid body:
 //! ω rotated, f + ω̇ × Δr + ω × (ω × Δr), ω̇ from the reference gyro), so that the pair
 //! differs by sensor error only and the virtual IMU keeps the low-cost file's geometry: it
-//! drops into any filter configured for the raw file.
+//! drops into any filter configured for the raw file. With [`Geometry::AsRecorded`] (the
+//! paper's literal x₀) the reference is kept as recorded, in its own axes and at its own site.
 
 use std::path::Path;
 
@@ -21,6 +22,7 @@ use vimu_core::RateSample;
 use vimu_core::attitude::Euler;
 use vimu_io::{ImuRole, Sequence};
 
+use crate::config::Geometry;
 use crate::error::{ModelError, Result};
 
 /// Channel names in model order.
@@ -130,8 +132,15 @@ pub fn interpolate(times_src: &[f64], rows: &[[f64; 6]], times_dst: &[f64]) -> (
 }
 
 impl PairedSequence {
-    /// Reads the low-cost and the reference IMU of a sequence folder.
+    /// Reads the low-cost and the reference IMU of a sequence folder, the reference moved into
+    /// the low-cost IMU's axes and site.
     pub fn load(dir: &Path) -> Result<Self> {
+        Self::load_as(dir, Geometry::Lowcost)
+    }
+
+    /// Reads the low-cost and the reference IMU of a sequence folder, the reference seen from
+    /// `geometry`.
+    pub fn load_as(dir: &Path, geometry: Geometry) -> Result<Self> {
         let seq = Sequence::open(dir)?;
         let low = seq
             .read_imu(ImuRole::Lowcost)?
@@ -141,13 +150,13 @@ impl PairedSequence {
             .read_imu(ImuRole::Reference)?
             .ok_or_else(|| ModelError::file(dir, "the sequence has no reference IMU (role reference)"))?
             .to_rates();
-        let geometry = |r: ImuRole| {
+        let entry_geometry = |r: ImuRole| {
             seq.imu_entry(r)
                 .map(|e| (e.mounting_rpy_deg, e.lever_arm_m, e.time_offset_s))
                 .unwrap_or_default()
         };
-        let (l_rpy, l_arm, l_off) = geometry(ImuRole::Lowcost);
-        let (r_rpy, r_arm, r_off) = geometry(ImuRole::Reference);
+        let (l_rpy, l_arm, l_off) = entry_geometry(ImuRole::Lowcost);
+        let (r_rpy, r_arm, r_off) = entry_geometry(ImuRole::Reference);
         let lt: Vec<f64> = low.iter().map(|s| s.t).collect();
         // The reference's stamps on the low-cost file's time scale.
         let rt: Vec<f64> = refr.iter().map(|s| s.t + r_off - l_off).collect();
@@ -167,7 +176,7 @@ impl PairedSequence {
                 "the low-cost and reference IMUs share fewer than 2 samples in time",
             ));
         }
-        let moved = l_rpy != r_rpy || l_arm != r_arm;
+        let moved = geometry == Geometry::Lowcost && (l_rpy != r_rpy || l_arm != r_arm);
         let target = if moved {
             to_site(
                 &times,
@@ -208,8 +217,9 @@ impl PairedSequence {
     }
 }
 
-/// Every sequence folder (one with `meta.toml`) under `dir`, sorted by name.
-pub fn load_folder(dir: &Path) -> Result<Vec<PairedSequence>> {
+/// Every sequence folder (one with `meta.toml`) under `dir`, sorted by name, the reference seen
+/// from `geometry`.
+pub fn load_folder(dir: &Path, geometry: Geometry) -> Result<Vec<PairedSequence>> {
     let list = vimu_io::sequence::list_sequences(dir)?;
     if list.is_empty() {
         return Err(ModelError::file(
@@ -217,7 +227,9 @@ pub fn load_folder(dir: &Path) -> Result<Vec<PairedSequence>> {
             "holds no sequence folders (sub-folders with meta.toml)",
         ));
     }
-    list.iter().map(|p| PairedSequence::load(p)).collect()
+    list.iter()
+        .map(|p| PairedSequence::load_as(p, geometry))
+        .collect()
 }
 
 /// Per-channel normalization (z = (x − mean)/std), from the training targets; the same
@@ -518,6 +530,75 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn the_as_recorded_target_is_the_reference_file_and_the_default_moves_it() {
+        // The spin-up above as a sequence folder: the reference IMU at the vehicle axes and
+        // site, the low-cost IMU yawed by 90 deg and 1 m ahead.
+        use vimu_core::{ImuSeries, RateSample};
+        use vimu_io::sequence::{Generator, ImuEntry, SequenceMeta};
+        let dir = std::env::temp_dir().join(format!("vimu-geometry-{}", std::process::id()));
+        let a = 0.7;
+        let samples = |f: &dyn Fn(f64) -> ([f64; 3], [f64; 3])| -> Vec<RateSample> {
+            (0..50)
+                .map(|k| {
+                    let t = k as f64 * 0.01;
+                    let (g, acc) = f(t);
+                    RateSample {
+                        t,
+                        gyro: Vector3::from(g),
+                        accel: Vector3::from(acc),
+                    }
+                })
+                .collect()
+        };
+        let refr = samples(&|t| ([0.0, 0.0, a * t], [0.1, 0.2, -9.8]));
+        let low = samples(&|t| ([0.0, 0.0, a * t], [0.2, -0.1, -9.8]));
+        let mut meta = SequenceMeta::new(
+            "spin",
+            Generator::Program {
+                program: "test".into(),
+                version: "0".into(),
+            },
+            100.0,
+        );
+        let mut le = ImuEntry::new("low.csv", ImuRole::Lowcost);
+        le.mounting_rpy_deg = [0.0, 0.0, 90.0];
+        le.lever_arm_m = [1.0, 0.0, 0.0];
+        meta.imu = vec![le, ImuEntry::new("ref.csv", ImuRole::Reference)];
+        std::fs::create_dir_all(&dir).unwrap();
+        vimu_io::write_imu(dir.join("low.csv"), &ImuSeries::Rates(low)).unwrap();
+        vimu_io::write_imu(dir.join("ref.csv"), &ImuSeries::Rates(refr)).unwrap();
+        Sequence::write_meta(&dir, &meta).unwrap();
+        let file: Vec<[f64; 6]> = vimu_io::read_imu(dir.join("ref.csv"))
+            .unwrap()
+            .to_rates()
+            .iter()
+            .map(row)
+            .collect();
+        let literal = PairedSequence::load_as(&dir, Geometry::AsRecorded).unwrap();
+        assert!(!literal.moved);
+        assert_eq!(
+            literal.target, file,
+            "the paper's x0 is the reference file itself"
+        );
+        let moved = PairedSequence::load(&dir).unwrap();
+        assert!(moved.moved);
+        for (k, o) in moved.target.iter().enumerate() {
+            let w = a * moved.times[k];
+            // Vehicle to the yawed IMU: x' = y_v, y' = -x_v, with the lever-arm terms.
+            let want = [0.0, 0.0, w, 0.2 + a, -(0.1 - w * w), -9.8];
+            for c in 0..6 {
+                assert!(
+                    (o[c] - want[c]).abs() < 1e-9,
+                    "k {k} c {c}: {} vs {}",
+                    o[c],
+                    want[c]
+                );
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

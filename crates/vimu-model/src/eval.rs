@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use vimu_allan::{AllanOptions, allan_deviation};
 
+use crate::config::Geometry;
 use crate::data::{self, AXES, PairedSequence};
 use crate::error::{ModelError, Result};
 
@@ -23,6 +24,15 @@ pub struct AxisRmse {
     /// navigation filter integrates (white noise averages out of it).
     pub raw_1s: f64,
     pub virtual_1s: f64,
+    /// Raw against the reference moved into the low-cost IMU's axes and site: the sensor's
+    /// own error (vimu's default comparison).
+    #[serde(default)]
+    pub raw_sensor_only: f64,
+    /// Raw against the reference as recorded, in its own axes and at its own site: the
+    /// sensor error plus the fixed rotation and lever-arm terms between the two IMUs (how the
+    /// paper's Table III compares).
+    #[serde(default)]
+    pub raw_as_recorded: f64,
 }
 
 /// RMSE of `x` against `reference`, per axis.
@@ -54,7 +64,8 @@ pub fn block_mean_rmse(x: &[[f64; 6]], reference: &[[f64; 6]], block: usize) -> 
     std::array::from_fn(|c| (means.iter().map(|v| v[c] * v[c]).sum::<f64>() / m).sqrt())
 }
 
-/// Table III rows; `block` is the number of samples in 1 s (for the block-mean columns).
+/// Table III rows; `block` is the number of samples in 1 s (for the block-mean columns). The
+/// two geometry columns are left NaN for [`eval_imu`] to fill.
 pub fn table(
     raw: &[[f64; 6]],
     virt: &[[f64; 6]],
@@ -82,6 +93,8 @@ pub fn table(
                     },
                     raw_1s: r1[c],
                     virtual_1s: v1[c],
+                    raw_sensor_only: f64::NAN,
+                    raw_as_recorded: f64::NAN,
                 },
             )
         })
@@ -91,7 +104,7 @@ pub fn table(
 /// Markdown table in the paper's layout.
 pub fn markdown(t: &BTreeMap<String, AxisRmse>) -> String {
     let mut s = String::from(
-        "| Item | Raw | Virtual | Improvement | Raw, 1 s means | Virtual, 1 s means |\n|---|---|---|---|---|---|\n",
+        "| Item | Raw | Virtual | Improvement | Raw, 1 s means | Virtual, 1 s means | Raw, sensor only | Raw, as recorded |\n|---|---|---|---|---|---|---|---|\n",
     );
     for name in AXES {
         if let Some(r) = t.get(name) {
@@ -102,8 +115,14 @@ pub fn markdown(t: &BTreeMap<String, AxisRmse>) -> String {
             };
             let _ = writeln!(
                 s,
-                "| {name} ({unit}) | {:.6} | {:.6} | {:.1}% | {:.2e} | {:.2e} |",
-                r.raw, r.virt, r.improvement_pct, r.raw_1s, r.virtual_1s
+                "| {name} ({unit}) | {:.6} | {:.6} | {:.1}% | {:.2e} | {:.2e} | {:.6} | {:.6} |",
+                r.raw,
+                r.virt,
+                r.improvement_pct,
+                r.raw_1s,
+                r.virtual_1s,
+                r.raw_sensor_only,
+                r.raw_as_recorded
             );
         }
     }
@@ -250,17 +269,27 @@ pub struct EvalReport {
 }
 
 /// Compares the virtual IMU file with the sequence's low-cost and reference IMUs at the
-/// low-cost stamps; writes `imu_rmse.json`, `imu_rmse.md`, `window.svg`, `allan.svg` to `out`.
+/// low-cost stamps, the reference seen from `geometry` (the one the model was trained with);
+/// writes `imu_rmse.json`, `imu_rmse.md`, `window.svg`, `allan.svg` to `out`. The raw data are
+/// also compared with the reference in both geometries (`raw_sensor_only`, `raw_as_recorded`).
 /// The plotted window starts `window_start` s after the first stamp (default: the middle)
 /// and lasts `window_length` s.
 pub fn eval_imu(
     sequence: &Path,
     virtual_file: &Path,
     out: &Path,
+    geometry: Geometry,
     window_start: Option<f64>,
     window_length: f64,
 ) -> Result<EvalReport> {
-    let pair = PairedSequence::load(sequence)?;
+    let pair = PairedSequence::load_as(sequence, geometry)?;
+    let other = PairedSequence::load_as(
+        sequence,
+        match geometry {
+            Geometry::Lowcost => Geometry::AsRecorded,
+            Geometry::AsRecorded => Geometry::Lowcost,
+        },
+    )?;
     let v = vimu_io::read_imu(virtual_file)?.to_rates();
     let vt: Vec<f64> = v.iter().map(|s| s.t).collect();
     let vr: Vec<[f64; 6]> = v.iter().map(data::row).collect();
@@ -275,7 +304,19 @@ pub fn eval_imu(
     let reference: Vec<[f64; 6]> = idx.iter().map(|&k| pair.target[k]).collect();
     let times: Vec<f64> = idx.iter().map(|&k| pair.times[k]).collect();
     let per_second = (1.0 / data::median_dt(&times)).round().max(1.0) as usize;
-    let t = table(&raw, &virt, &reference, per_second);
+    let mut t = table(&raw, &virt, &reference, per_second);
+    let other_ref: Vec<[f64; 6]> = idx.iter().map(|&k| other.target[k]).collect();
+    let r_other = rmse(&raw, &other_ref);
+    for (c, name) in AXES.iter().enumerate() {
+        if let Some(row) = t.get_mut(*name) {
+            let (sensor, recorded) = match geometry {
+                Geometry::Lowcost => (row.raw, r_other[c]),
+                Geometry::AsRecorded => (r_other[c], row.raw),
+            };
+            row.raw_sensor_only = sensor;
+            row.raw_as_recorded = recorded;
+        }
+    }
     std::fs::create_dir_all(out).map_err(|e| ModelError::file(out, e))?;
     let mut files = Vec::new();
     let mut put = |name: &str, text: String| -> Result<()> {

@@ -16,7 +16,7 @@ use rand_distr::StandardNormal;
 use tch::{Device, Kind, Tensor, nn::VarStore};
 
 use crate::checkpoint::{self, Checkpoint, EpochRecord, RngState, TrainState};
-use crate::config::{Config, Method, Prediction, ScheduleKind, Target};
+use crate::config::{Config, Geometry, Method, Prediction, ScheduleKind, Target};
 use crate::data::{self, Normalization, PairedSequence, WindowSet};
 use crate::error::{ModelError, Result};
 use crate::net::{UNet, parameter_count};
@@ -28,19 +28,27 @@ use crate::schedule::{Schedule, profile_sigmas};
 pub struct TrainData {
     pub train: Vec<PairedSequence>,
     pub val: Vec<PairedSequence>,
+    /// Where the targets are seen from; a run's configuration must agree.
+    pub geometry: Geometry,
 }
 
 impl TrainData {
-    /// `dir/train/` (required) and `dir/val/` (optional) sequence folders.
+    /// `dir/train/` (required) and `dir/val/` (optional) sequence folders, the reference moved
+    /// into the low-cost IMU's axes and site.
     pub fn load(dir: &Path) -> Result<Self> {
-        let train = data::load_folder(&dir.join("train"))?;
+        Self::load_as(dir, Geometry::Lowcost)
+    }
+
+    /// The same, the reference seen from `geometry` (`[data] geometry` of the run).
+    pub fn load_as(dir: &Path, geometry: Geometry) -> Result<Self> {
+        let train = data::load_folder(&dir.join("train"), geometry)?;
         let vdir = dir.join("val");
         let val = if vdir.is_dir() {
-            data::load_folder(&vdir)?
+            data::load_folder(&vdir, geometry)?
         } else {
             Vec::new()
         };
-        Ok(TrainData { train, val })
+        Ok(TrainData { train, val, geometry })
     }
 
     pub fn any_interpolated(&self) -> bool {
@@ -378,9 +386,16 @@ pub fn train(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
             ck.config.net = ic.config.net;
             ck.config.schedule = ic.config.schedule;
             ck.config.data.window = ic.config.data.window;
+            ck.config.data.geometry = ic.config.data.geometry;
         }
         ck
     };
+    if ck.config.data.geometry != data.geometry {
+        return Err(ModelError::Data(format!(
+            "the run's [data] geometry is {:?} but the data were loaded as {:?} (load them with TrainData::load_as)",
+            ck.config.data.geometry, data.geometry
+        )));
+    }
     let cfg = ck.config.clone();
     tch::set_num_threads(cfg.train.threads);
     if cfg.method == Method::Lowpass {

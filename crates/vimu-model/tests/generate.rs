@@ -97,7 +97,15 @@ fn stitched_output_has_no_seams_and_keeps_format_and_stamps() {
     assert!(dj <= 1.1 * di, "error steps at joins {dj} vs inside {di}");
 
     // eval imu writes the table, the JSON and the plots.
-    let rep = eval::eval_imu(&test_seq(&t), &out, &t.dir.join("eval"), None, 0.2).unwrap();
+    let rep = eval::eval_imu(
+        &test_seq(&t),
+        &out,
+        &t.dir.join("eval"),
+        vimu_model::config::Geometry::Lowcost,
+        None,
+        0.2,
+    )
+    .unwrap();
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(t.dir.join("eval/imu_rmse.json")).unwrap()).unwrap();
     for axis in vimu_model::data::AXES {
