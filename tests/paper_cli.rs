@@ -71,20 +71,33 @@ fn tiny_paper_run_writes_every_table_and_figure() {
     let t3 = json(&run.join("table3.json"));
     assert_eq!(
         all_finite(&t3, "table3"),
-        18,
-        "six axes of raw, virtual, improvement"
+        30,
+        "six axes of raw, virtual, improvement, raw sensor only, raw as recorded"
     );
+    // The model's geometry is the low-cost one: its raw column is the sensor-only one.
+    assert_eq!(t3["gyro_z"]["raw"], t3["gyro_z"]["raw_sensor_only"]);
     let t4 = json(&run.join("table4.json"));
     let keys: Vec<&String> = t4.as_object().unwrap().keys().collect();
-    assert_eq!(keys.len(), 10, "five runs for each of two solvers: {keys:?}");
+    assert_eq!(
+        keys.len(),
+        18,
+        "seven runs and two gap-closed entries for each of two solvers: {keys:?}"
+    );
     for k in [
         "lowcost/ekf/lowcost",
         "virtual/smoother/reference",
         "reference/ekf/reference",
+        "ideal-lowcost/ekf/reference",
+        "ideal-lowcost/smoother/lowcost",
+        "gap_closed/smoother/reference",
     ] {
         assert!(t4.get(k).is_some(), "{k} missing from {keys:?}");
     }
-    assert_eq!(all_finite(&t4, "table4"), 10 * 18);
+    assert_eq!(all_finite(&t4, "table4"), 14 * 18 + 4 * 6);
+    assert_eq!(
+        t4["gap_closed/ekf/reference"]["bound"],
+        "ideal-lowcost/ekf/reference"
+    );
     for f in [
         "table3.md",
         "table4.md",
@@ -149,6 +162,62 @@ fn tiny_paper_run_writes_every_table_and_figure() {
             .all(|s| s["status"].as_str() == Some("kept from an earlier run"))
     );
     assert_eq!(last["status"].as_str(), Some("done"));
+    std::fs::remove_dir_all(&run).unwrap();
+    std::fs::remove_file(&cfg).unwrap();
+}
+
+/// The paper-literal switches end to end: a model trained on the reference as recorded, its
+/// virtual IMU evaluated and navigated in the reference's geometry, and raw data also
+/// navigated without the low-cost IMU's mounting and lever arm.
+#[test]
+fn paper_literal_switches_run_every_stage() {
+    let run = std::env::temp_dir().join(format!("vimu-paper-literal-{}", std::process::id()));
+    let cfg = run.with_extension("toml");
+    let text = TINY
+        .replace("[model.data]\n", "[model.data]\ngeometry = \"as_recorded\"\n")
+        .replace(
+            "smoother_mode = \"batch\"\n",
+            "smoother_mode = \"batch\"\nuncalibrated_lowcost = true\n",
+        )
+        .replace("solvers = [\"ekf\", \"smoother\"]", "solvers = [\"ekf\"]")
+        .replace("scale = 0.005\n", "scale = 0.005\ntest_scale = 0.01\n");
+    std::fs::write(&cfg, text).unwrap();
+    let out = vimu()
+        .args(["paper", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let ck = json(&run.join("model").join("checkpoint.json"));
+    assert_eq!(ck["config"]["data"]["geometry"], "as_recorded");
+    // Table III compares the virtual IMU with the reference as recorded.
+    let t3 = json(&run.join("table3.json"));
+    for axis in ["acc_y", "gyro_z"] {
+        assert_eq!(t3[axis]["raw"], t3[axis]["raw_as_recorded"], "{axis}");
+        assert_ne!(t3[axis]["raw"], t3[axis]["raw_sensor_only"], "{axis}");
+    }
+    let run_json = |key: &str| json(&run.join("nav").join(key).join("run.json"));
+    assert_eq!(run_json("virtual__ekf__reference")["geometry"], "reference");
+    assert_eq!(
+        run_json("lowcost-uncalibrated__ekf__lowcost")["geometry"],
+        "reference"
+    );
+    assert_eq!(run_json("lowcost__ekf__lowcost")["geometry"], "own");
+    // data.test_scale: the test sequence twice as long as the training set's scale makes it
+    // (Data09 at 0.01 of 1783 s, 200 Hz).
+    let samples = run_json("lowcost__ekf__lowcost")["samples"].as_u64().unwrap();
+    assert!((3500..3600).contains(&samples), "{samples}");
+    // The suite's i300 sits 1.4 deg off in yaw: left out of the filter, it is the yaw error.
+    let t4 = json(&run.join("table4.json"));
+    let yaw = |k: &str| t4[k]["rms"]["yaw"].as_f64().unwrap();
+    assert!(yaw("lowcost/ekf/lowcost") < 0.2, "{}", yaw("lowcost/ekf/lowcost"));
+    assert!(
+        (yaw("lowcost-uncalibrated/ekf/lowcost") - 1.4).abs() < 0.3,
+        "{}",
+        yaw("lowcost-uncalibrated/ekf/lowcost")
+    );
     std::fs::remove_dir_all(&run).unwrap();
     std::fs::remove_file(&cfg).unwrap();
 }

@@ -161,7 +161,7 @@ fn airborne(a: AirborneArgs) -> Result<()> {
 
     let virtual_imu = run.join("virtual").join(format!("{}.csv", scenario.name));
     let eval_imu = run.join("eval_imu");
-    generate_and_eval(
+    let geometry = generate_and_eval(
         &mut st,
         &model,
         &seq,
@@ -174,13 +174,16 @@ fn airborne(a: AirborneArgs) -> Result<()> {
     let nav_dir = run.join("nav");
     for (name, imu, model_kind, _) in STREAMS {
         let out = nav_dir.join(name);
-        let imu_arg = if imu == "virtual" {
-            s(&virtual_imu).to_string()
+        let (imu_arg, told) = if imu == "virtual" {
+            (
+                s(&virtual_imu).to_string(),
+                super::paper::virtual_geometry(geometry),
+            )
         } else {
-            imu.to_string()
+            (imu.to_string(), None)
         };
         st.stage(&format!("nav {name}"), || {
-            nav(&seq, &imu_arg, "ekf", model_kind, "batch", &out)
+            nav(&seq, &imu_arg, told, "ekf", model_kind, "batch", &out)
         })?;
     }
 

@@ -5,6 +5,7 @@
 
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
+use vimu_model::config::Geometry;
 use vimu_paper::config::PaperConfig;
 use vimu_paper::manifest::{Manifest, Versions};
 use vimu_paper::{figures, report, tables, write_atomic};
@@ -38,15 +39,29 @@ pub struct Args {
 }
 
 /// The IMU streams and stochastic models of Table IV, per solver: raw data under both models
-/// (the baseline and the paper's Fig. 5-6 comparison), virtual data under both, and the
-/// reference IMU under its own model as the upper bound.
-const NAV_RUNS: [(&str, &str); 5] = [
-    ("lowcost", "lowcost"),
-    ("lowcost", "reference"),
-    ("virtual", "lowcost"),
-    ("virtual", "reference"),
-    ("reference", "reference"),
-];
+/// (the baseline and the paper's Fig. 5-6 comparison), virtual data under both, the reference
+/// IMU under its own model as the upper bound, and the error-free low-cost IMU under both (what
+/// a perfect virtual IMU would give: the bound of the gap-closed figures). With
+/// `nav.uncalibrated_lowcost`, raw data also as a user who never calibrated the low-cost IMU's
+/// mounting and lever arm would navigate them (the reference's given instead).
+fn nav_runs(uncalibrated: bool) -> Vec<(&'static str, &'static str)> {
+    let mut v = vec![
+        ("lowcost", "lowcost"),
+        ("lowcost", "reference"),
+        ("virtual", "lowcost"),
+        ("virtual", "reference"),
+        ("reference", "reference"),
+        ("ideal-lowcost", "lowcost"),
+        ("ideal-lowcost", "reference"),
+    ];
+    if uncalibrated {
+        v.extend([(UNCALIBRATED, "lowcost"), (UNCALIBRATED, "reference")]);
+    }
+    v
+}
+
+/// The raw low-cost IMU navigated with the reference's mounting and lever arm.
+const UNCALIBRATED: &str = "lowcost-uncalibrated";
 
 pub(crate) struct Stages<'a> {
     pub manifest: Manifest,
@@ -85,7 +100,7 @@ pub(crate) fn generate_and_eval(
     g: &vimu_paper::config::GenerateConfig,
     seed: u64,
     eval_imu: &Path,
-) -> Result<()> {
+) -> Result<Geometry> {
     let (steps, samples, seed, keep) = (
         g.steps.to_string(),
         g.samples.to_string(),
@@ -113,6 +128,8 @@ pub(crate) fn generate_and_eval(
             &keep,
         ])
     })?;
+    // The model's own geometry says in which axes and at which site its output is.
+    let geometry = vimu_model::Checkpoint::read(model)?.config.data.geometry;
     st.stage("eval-imu", || {
         vimu(&[
             "eval",
@@ -123,34 +140,61 @@ pub(crate) fn generate_and_eval(
             s(virtual_imu),
             "--out",
             s(eval_imu),
+            "--geometry",
+            geometry_arg(geometry),
         ])
-    })
+    })?;
+    Ok(geometry)
 }
 
-/// `vimu nav` of a sequence; `imu` is a role or a virtual IMU file.
+fn geometry_arg(g: Geometry) -> &'static str {
+    match g {
+        Geometry::Lowcost => "lowcost",
+        Geometry::AsRecorded => "as-recorded",
+    }
+}
+
+/// The `--geometry` a virtual IMU of a model with geometry `g` is navigated with.
+pub(crate) fn virtual_geometry(g: Geometry) -> Option<&'static str> {
+    match g {
+        Geometry::Lowcost => None,
+        Geometry::AsRecorded => Some("reference"),
+    }
+}
+
+/// `vimu nav` of a sequence; `imu` is a role or a virtual IMU file, `geometry` the IMU whose
+/// mounting and lever arm the filter is told (default: the processed IMU's own).
 pub(crate) fn nav(
     seq: &Path,
     imu: &str,
+    geometry: Option<&str>,
     solver: &str,
     error_model: &str,
     smoother_mode: &str,
     out: &Path,
 ) -> Result<()> {
-    vimu(&[
-        "nav",
-        "--sequence",
-        s(seq),
-        "--imu",
-        imu,
-        "--solver",
-        solver,
-        "--error-model",
-        error_model,
-        "--smoother-mode",
-        smoother_mode,
-        "--out",
-        s(out),
-    ])
+    let geometry: Vec<&str> = geometry.map(|g| vec!["--geometry", g]).unwrap_or_default();
+    vimu(
+        &[
+            &[
+                "nav",
+                "--sequence",
+                s(seq),
+                "--imu",
+                imu,
+                "--solver",
+                solver,
+                "--error-model",
+                error_model,
+                "--smoother-mode",
+                smoother_mode,
+                "--out",
+                s(out),
+            ][..],
+            &geometry,
+        ]
+        .concat(),
+    )
 }
 
 pub(crate) fn s(p: &Path) -> &str {
@@ -239,6 +283,7 @@ pub fn run(a: Args) -> Result<()> {
 
     let data = run.join("data");
     let scale = cfg.data.scale.to_string();
+    let test_scale = cfg.data.test_scale().to_string();
     let variants = cfg.data.variants.to_string();
     let seed_sim = seed_sim.to_string();
     st.stage("simulate", || {
@@ -248,6 +293,8 @@ pub fn run(a: Args) -> Result<()> {
             &cfg.data.suite,
             "--scale",
             &scale,
+            "--test-scale",
+            &test_scale,
             "--variants",
             &variants,
             "--seed",
@@ -310,7 +357,7 @@ pub fn run(a: Args) -> Result<()> {
         .to_string();
     let virtual_imu = run.join("virtual").join(format!("{name}.csv"));
     let eval_imu = run.join("eval_imu");
-    generate_and_eval(
+    let geometry = generate_and_eval(
         &mut st,
         &model,
         &test,
@@ -323,16 +370,24 @@ pub fn run(a: Args) -> Result<()> {
     let nav_dir = run.join("nav");
     let mut nav_runs = Vec::new();
     for solver in &cfg.nav.solvers {
-        for (imu, model_kind) in NAV_RUNS {
+        for (imu, model_kind) in self::nav_runs(cfg.nav.uncalibrated_lowcost) {
             let key = format!("{imu}/{solver}/{model_kind}");
             let out = nav_dir.join(key.replace('/', "__"));
-            let imu_arg = if imu == "virtual" {
-                s(&virtual_imu).to_string()
-            } else {
-                imu.to_string()
+            let (imu_arg, told) = match imu {
+                "virtual" => (s(&virtual_imu).to_string(), virtual_geometry(geometry)),
+                UNCALIBRATED => ("lowcost".to_string(), Some("reference")),
+                _ => (imu.to_string(), None),
             };
             st.stage(&format!("nav {key}"), || {
-                nav(&test, &imu_arg, solver, model_kind, &cfg.nav.smoother_mode, &out)
+                nav(
+                    &test,
+                    &imu_arg,
+                    told,
+                    solver,
+                    model_kind,
+                    &cfg.nav.smoother_mode,
+                    &out,
+                )
             })?;
             nav_runs.push((key, out));
         }
@@ -470,6 +525,17 @@ fn gather(
                 "{solver}: virtual data under the high-grade model against raw data under the low-cost model: \
                  RMS position improvement {p:.1} %, attitude {at:.1} % (negative: virtual is worse)."
             ));
+            if let Some(bound) = t4.get(&format!("ideal-lowcost/{solver}/reference")) {
+                let bp = 100.0 * vimu_nav::improvement(&b.rms[..3], &bound.rms[..3]);
+                let ba = 100.0 * vimu_nav::improvement(&b.rms[3..], &bound.rms[3..]);
+                let gp = 100.0 * vimu_nav::gap_closed(&b.rms[..3], &v.rms[..3], &bound.rms[..3]);
+                let ga = 100.0 * vimu_nav::gap_closed(&b.rms[3..], &v.rms[3..], &bound.rms[3..]);
+                notes.push(format!(
+                    "{solver}: a perfect virtual IMU (the error-free low-cost IMU, same model) would improve RMS \
+                     position by {bp:.1} % and attitude by {ba:.1} %; the virtual IMU closed {gp:.1} % and {ga:.1} % \
+                     of that gap."
+                ));
+            }
         }
     }
     if worse {

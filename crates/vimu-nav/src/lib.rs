@@ -30,7 +30,7 @@ pub use graph::{
     FactorGraphBackend, GraphEpoch, GraphError, GraphProblem, GraphSolution, ImuNoise, PyGtsam, SolveMode,
 };
 pub use input::{InitialState, InputConfig, Prepared, align_moving, outage_windows, prepare};
-pub use metrics::{ErrorSeries, Stats, Table, compare, improvement};
+pub use metrics::{ErrorSeries, Stats, Table, compare, gap_closed, improvement};
 pub use smoother::{EarthHandling, SmootherConfig, SmootherOutput, run_smoother};
 pub use solution::{NavSample, SampleStd, read_solution, write_solution};
 pub use stochastic::ImuStochastic;

@@ -187,8 +187,22 @@ impl Stats {
 
 /// `1 - |new| / |base|` on three per-axis values (a fraction; 0.617 is 61.7 %).
 pub fn improvement(base: &[f64], new: &[f64]) -> f64 {
-    let n = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-    1.0 - n(new) / n(base)
+    1.0 - norm(new) / norm(base)
+}
+
+/// How far `new` went from `base` toward `bound` on the same norms as [`improvement`]:
+/// (|base| − |new|) / (|base| − |bound|); 1 reaches the bound, 0 is no better than the base,
+/// negative is worse. NaN where base and bound have the same norm (no gap to close).
+pub fn gap_closed(base: &[f64], new: &[f64], bound: &[f64]) -> f64 {
+    let gap = norm(base) - norm(bound);
+    if gap == 0.0 {
+        return f64::NAN;
+    }
+    (norm(base) - norm(new)) / gap
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
 /// Several solutions' statistics, the first the baseline.

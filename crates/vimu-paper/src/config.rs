@@ -28,10 +28,22 @@ pub struct PaperConfig {
 pub struct DataConfig {
     /// Suite name under scenarios/suites/ (or a path).
     pub suite: String,
-    /// Every sequence shortened by this factor (1 = the paper's Table II durations).
+    /// Every training and validation sequence shortened by this factor (1 = the paper's
+    /// Table II durations).
     pub scale: f64,
+    /// The test sequence shortened by this factor (default: `scale`). Both presets use 1: Table
+    /// IV is scored on the whole Data09, as in the paper, however short the training set is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub test_scale: Option<f64>,
     /// Variants per suite entry (more training data).
     pub variants: usize,
+}
+
+impl DataConfig {
+    /// The test split's scale.
+    pub fn test_scale(&self) -> f64 {
+        self.test_scale.unwrap_or(self.scale)
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -56,6 +68,10 @@ pub struct NavConfig {
     pub solvers: Vec<String>,
     /// batch or isam2.
     pub smoother_mode: String,
+    /// Also navigate the raw low-cost IMU as a user who never calibrated its mounting and
+    /// lever arm would (the filter is told the reference's): rows `lowcost-uncalibrated/...`.
+    #[serde(default)]
+    pub uncalibrated_lowcost: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -81,6 +97,7 @@ impl PaperConfig {
             data: DataConfig {
                 suite: "smartpnt-like".into(),
                 scale: 0.05,
+                test_scale: Some(1.0),
                 variants: 1,
             },
             model: model_table(16, 30, 200),
@@ -93,6 +110,7 @@ impl PaperConfig {
             nav: NavConfig {
                 solvers: vec!["ekf".into(), "smoother".into()],
                 smoother_mode: "batch".into(),
+                uncalibrated_lowcost: false,
             },
             finetune: None,
             figures: FigureConfig { window_length: 0.2 },
@@ -105,6 +123,7 @@ impl PaperConfig {
             data: DataConfig {
                 suite: "smartpnt-like".into(),
                 scale: 1.0,
+                test_scale: Some(1.0),
                 variants: 1,
             },
             model: model_table(64, 100, 200),
@@ -132,6 +151,10 @@ impl PaperConfig {
     pub fn check(&self) -> Result<(), String> {
         if !(self.data.scale > 0.0 && self.data.scale <= 10.0) {
             return Err(format!("data.scale {} must be in (0, 10]", self.data.scale));
+        }
+        let ts = self.data.test_scale();
+        if !(ts > 0.0 && ts <= 1.0) {
+            return Err(format!("data.test_scale {ts} must be in (0, 1]"));
         }
         if self.data.variants == 0 {
             return Err("data.variants must be at least 1".into());
