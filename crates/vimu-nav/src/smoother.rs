@@ -39,8 +39,8 @@ use vimu_io::GnssFix;
 
 use crate::ekf::{EkfConfig, ImuErrors, run_ekf};
 use crate::graph::{
-    FactorGraphBackend, GnssPosition, GraphEpoch, GraphProblem, GraphState, ImuMeasurement, ImuNoise,
-    PriorSigmas, SolveMode,
+    FactorGraphBackend, GnssPosition, GraphEpoch, GraphProblem, GraphSolution, GraphState, ImuMeasurement,
+    ImuNoise, PriorSigmas, SolveMode,
 };
 use crate::input::{InitialState, in_outage};
 use crate::solution::NavSample;
@@ -141,76 +141,53 @@ fn max3(v: &Vector3<f64>, floor: f64) -> f64 {
     v.max().max(floor)
 }
 
-/// Runs the smoother from `init` over the IMU increments after `init.state.t`.
-pub fn run_smoother(
-    imu: &[IncrementSample],
-    gnss: &[GnssFix],
-    init: &InitialState,
-    cfg: &SmootherConfig,
-    backend: &dyn FactorGraphBackend,
-) -> Result<SmootherOutput, NavError> {
-    // The forward EKF gives the initial guess of every epoch and the reference for the Earth
-    // compensation.
-    let mut ecfg = EkfConfig::new(cfg.model, cfg.lever_arm);
-    ecfg.outages = cfg.outages.clone();
-    let ekf = run_ekf(imu, gnss, init, &ecfg)?;
-    let reference = &ekf.samples;
-    let start = imu.partition_point(|s| s.t <= init.state.t);
-    let incs = &imu[start..];
-    let tan = Tangent::new(&init.state.pos);
+/// What turning IMU increments into preintegration input needs.
+struct GraphInput<'a> {
+    imu: &'a [IncrementSample],
+    /// First increment after the initial time.
+    start: usize,
+    /// The forward EKF at the IMU rate, the initial state first.
+    reference: &'a [NavSample],
+    tan: &'a Tangent,
+    /// The gravity vector handed to GTSAM.
+    gravity: Vector3<f64>,
+    earth: EarthHandling,
+}
 
-    // Epochs: the IMU stamp nearest each fix (one epoch per stamp), and the initial state.
-    let mut ep_idx: Vec<usize> = vec![0]; // index into reference (0 = initial state)
-    let mut ep_fix: Vec<Option<&GnssFix>> = vec![None];
-    let mut j = 0usize;
-    for f in gnss.iter().filter(|f| f.t > init.state.t) {
-        while j + 1 < incs.len() && (incs[j + 1].t - f.t).abs() <= (incs[j].t - f.t).abs() {
-            j += 1;
-        }
-        if j >= incs.len() || (incs[j].t - f.t).abs() > incs[j].dt {
-            continue;
-        }
-        let idx = j + 1;
-        if idx <= *ep_idx.last().unwrap_or(&0) {
-            continue;
-        }
-        ep_idx.push(idx);
-        ep_fix.push(Some(f));
-    }
-    if ep_idx.len() < 2 {
-        return Err(NavError::Input(
-            "fewer than one GNSS epoch after the initial time".into(),
-        ));
+impl GraphInput<'_> {
+    fn incs(&self) -> &[IncrementSample] {
+        &self.imu[self.start..]
     }
 
-    let lat_mean = gnss.iter().map(|f| f.lat).sum::<f64>() / gnss.len() as f64;
-    let h_mean = gnss.iter().map(|f| f.h).sum::<f64>() / gnss.len() as f64;
-    let (gravity, coriolis) = match cfg.earth {
-        EarthHandling::Compensated => (tan.gravity(&init.state.pos), Vector3::zeros()),
-        EarthHandling::Coriolis => (Vector3::new(0.0, 0.0, normal_gravity(lat_mean, h_mean)), tan.w_ie),
-    };
-    let meas = |k: usize| -> ImuMeasurement {
-        let s = &incs[k];
+    /// The increment before `incs()[k]` (the first one repeated where there is none).
+    fn previous(&self, k: usize) -> &IncrementSample {
+        let incs = self.incs();
+        if k > 0 {
+            &incs[k - 1]
+        } else if self.start > 0 {
+            &self.imu[self.start - 1]
+        } else {
+            &incs[0]
+        }
+    }
+
+    fn measurement(&self, k: usize) -> ImuMeasurement {
+        let s = &self.incs()[k];
         // GTSAM integrates each sample with the rotation at the start of its interval; the
         // rotation (½ Δθ × Δv), sculling and coning terms of the two-sample algorithm turn the
         // increments into the rates that make that exact to second order. Without them a turn
         // at 6 deg/s rectifies into ~5e-4 m/s² of accelerometer error (a yaw offset of a few
         // hundredths of a degree on ideal data).
-        let p = if k > 0 {
-            &incs[k - 1]
-        } else if start > 0 {
-            &imu[start - 1]
-        } else {
-            s
-        };
+        let p = self.previous(k);
         let dth = s.dtheta + p.dtheta.cross(&s.dtheta) / 12.0;
         let dv = s.dvel
             + s.dtheta.cross(&s.dvel) * 0.5
             + (p.dtheta.cross(&s.dvel) + p.dvel.cross(&s.dtheta)) / 12.0;
         let (mut w, mut f) = (dth / s.dt, dv / s.dt);
-        if cfg.earth == EarthHandling::Compensated {
+        if self.earth == EarthHandling::Compensated {
             // Reference state at the middle of the interval: the mean of its two ends.
-            let (a, b) = (&reference[k], &reference[k + 1]);
+            let tan = self.tan;
+            let (a, b) = (&self.reference[k], &self.reference[k + 1]);
             let (_, va, qa) = tan.state(&a.state());
             let (_, vb, qb) = tan.state(&b.state());
             let q = qa.slerp(&qb, 0.5);
@@ -218,24 +195,62 @@ pub fn run_smoother(
             let g = tan.gravity(&b.pos);
             let qi = q.inverse();
             w -= qi * tan.w_ie;
-            f += qi * (g - gravity - 2.0 * tan.w_ie.cross(&v));
+            f += qi * (g - self.gravity - 2.0 * tan.w_ie.cross(&v));
         }
         ImuMeasurement {
             dt: s.dt,
             accel: f,
             gyro: w,
         }
-    };
-    let mut epochs = Vec::with_capacity(ep_idx.len());
-    let mut guess = Vec::with_capacity(ep_idx.len());
+    }
+}
+
+/// Graph epochs: the initial state (index 0 into the reference), then the IMU stamp nearest
+/// each fix (one epoch per stamp), as indices into the reference (`k` is the state after
+/// increment `k - 1`).
+fn select_epochs<'f>(
+    incs: &[IncrementSample],
+    gnss: &'f [GnssFix],
+    t0: f64,
+) -> Vec<(usize, Option<&'f GnssFix>)> {
+    let mut epochs: Vec<(usize, Option<&GnssFix>)> = vec![(0, None)];
+    let mut j = 0usize;
+    for f in gnss.iter().filter(|f| f.t > t0) {
+        while j + 1 < incs.len() && (incs[j + 1].t - f.t).abs() <= (incs[j].t - f.t).abs() {
+            j += 1;
+        }
+        if j >= incs.len() || (incs[j].t - f.t).abs() > incs[j].dt {
+            continue;
+        }
+        let idx = j + 1;
+        if idx <= epochs.last().map_or(0, |e| e.0) {
+            continue;
+        }
+        epochs.push((idx, Some(f)));
+    }
+    epochs
+}
+
+/// The graph problem over `epochs` and the initial guess of each epoch from the reference;
+/// also the number of GNSS factors.
+fn build_problem(
+    input: &GraphInput,
+    epochs: &[(usize, Option<&GnssFix>)],
+    init: &InitialState,
+    cfg: &SmootherConfig,
+    coriolis: Vector3<f64>,
+) -> (GraphProblem, Vec<GraphState>, usize) {
+    let tan = input.tan;
+    let mut graph_epochs = Vec::with_capacity(epochs.len());
+    let mut guess = Vec::with_capacity(epochs.len());
     let mut gnss_factors = 0;
-    for (e, (&idx, fix)) in ep_idx.iter().zip(&ep_fix).enumerate() {
-        let rs = reference[idx];
+    for (e, &(idx, fix)) in epochs.iter().enumerate() {
+        let rs = input.reference[idx];
         let (p, v, q) = tan.state(&rs.state());
         let imu_rows = if e == 0 {
             Vec::new()
         } else {
-            (ep_idx[e - 1]..idx).map(meas).collect()
+            (epochs[e - 1].0..idx).map(|k| input.measurement(k)).collect()
         };
         let gnss_pos = fix.filter(|f| !in_outage(f.t, &cfg.outages)).map(|f| {
             // The fix moved to the epoch's IMU stamp with the reference velocity.
@@ -246,7 +261,7 @@ pub fn run_smoother(
             }
         });
         gnss_factors += usize::from(gnss_pos.is_some());
-        epochs.push(GraphEpoch {
+        graph_epochs.push(GraphEpoch {
             t: rs.t,
             imu: imu_rows,
             gnss: gnss_pos,
@@ -263,7 +278,7 @@ pub fn run_smoother(
     let m = &cfg.model;
     let (p0, v0, q0) = tan.state(&init.state);
     let problem = GraphProblem {
-        gravity,
+        gravity: input.gravity,
         omega_coriolis: coriolis,
         lever_arm: cfg.lever_arm,
         noise: ImuNoise {
@@ -288,17 +303,22 @@ pub fn run_smoother(
             gyro_bias: max3(&m.gyro.bias_init_std, 1e-8),
             accel_bias: max3(&m.accel.bias_init_std, 1e-7),
         },
-        epochs,
+        epochs: graph_epochs,
     };
-    let sol = backend.solve_from(&problem, cfg.mode, &guess)?;
+    (problem, guess, gnss_factors)
+}
 
-    let mut ep_states = Vec::with_capacity(sol.states.len());
-    for s in &sol.states {
-        ep_states.push(tan.nav_state(s.t, s)?);
-    }
-    // IMU-rate output: mechanize from each epoch, spread the mismatch at the next one.
+/// IMU-rate output: the mechanization from each solved epoch with its biases, the mismatch
+/// at the next epoch spread linearly over the interval.
+fn imu_rate_output(
+    input: &GraphInput,
+    ep_idx: &[usize],
+    ep_states: &[NavState],
+    sol: &GraphSolution,
+) -> Result<Vec<NavState>, NavError> {
+    let incs = input.incs();
     let mut samples = Vec::with_capacity(incs.len() + 1);
-    samples.push(NavSample::from_state(&ep_states[0], None));
+    samples.push(ep_states[0]);
     let n_ep = ep_states.len();
     for e in 0..n_ep {
         let end = if e + 1 < n_ep { ep_idx[e + 1] } else { incs.len() };
@@ -308,14 +328,10 @@ pub fn run_smoother(
             ..ImuErrors::default()
         };
         let i0 = ep_idx[e];
-        let mut mech = if i0 == 0 {
-            if start > 0 {
-                Mechanizer::with_previous_increment(ep_states[e], errs.compensate(&imu[start - 1]))
-            } else {
-                Mechanizer::new(ep_states[e])
-            }
+        let mut mech = if i0 == 0 && input.start == 0 {
+            Mechanizer::new(ep_states[e])
         } else {
-            Mechanizer::with_previous_increment(ep_states[e], errs.compensate(&incs[i0 - 1]))
+            Mechanizer::with_previous_increment(ep_states[e], errs.compensate(input.previous(i0)))
         };
         let mut seg = Vec::with_capacity(end - i0);
         for inc in &incs[i0..end] {
@@ -343,10 +359,59 @@ pub fn run_smoother(
                 s.att = quat_from_rotvec(&(dphi * a)) * s.att;
             }
         }
-        samples.extend(seg.iter().map(|s| NavSample::from_state(s, None)));
+        samples.extend(seg);
     }
+    Ok(samples)
+}
+
+/// Runs the smoother from `init` over the IMU increments after `init.state.t`.
+pub fn run_smoother(
+    imu: &[IncrementSample],
+    gnss: &[GnssFix],
+    init: &InitialState,
+    cfg: &SmootherConfig,
+    backend: &dyn FactorGraphBackend,
+) -> Result<SmootherOutput, NavError> {
+    // The forward EKF gives the initial guess of every epoch and the reference for the Earth
+    // compensation.
+    let mut ecfg = EkfConfig::new(cfg.model, cfg.lever_arm);
+    ecfg.outages = cfg.outages.clone();
+    let ekf = run_ekf(imu, gnss, init, &ecfg)?;
+    let start = imu.partition_point(|s| s.t <= init.state.t);
+    let tan = Tangent::new(&init.state.pos);
+
+    let epochs = select_epochs(&imu[start..], gnss, init.state.t);
+    if epochs.len() < 2 {
+        return Err(NavError::Input(
+            "fewer than one GNSS epoch after the initial time".into(),
+        ));
+    }
+
+    let lat_mean = gnss.iter().map(|f| f.lat).sum::<f64>() / gnss.len() as f64;
+    let h_mean = gnss.iter().map(|f| f.h).sum::<f64>() / gnss.len() as f64;
+    let (gravity, coriolis) = match cfg.earth {
+        EarthHandling::Compensated => (tan.gravity(&init.state.pos), Vector3::zeros()),
+        EarthHandling::Coriolis => (Vector3::new(0.0, 0.0, normal_gravity(lat_mean, h_mean)), tan.w_ie),
+    };
+    let input = GraphInput {
+        imu,
+        start,
+        reference: &ekf.samples,
+        tan: &tan,
+        gravity,
+        earth: cfg.earth,
+    };
+    let (problem, guess, gnss_factors) = build_problem(&input, &epochs, init, cfg, coriolis);
+    let sol = backend.solve_from(&problem, cfg.mode, &guess)?;
+
+    let mut ep_states = Vec::with_capacity(sol.states.len());
+    for s in &sol.states {
+        ep_states.push(tan.nav_state(s.t, s)?);
+    }
+    let ep_idx: Vec<usize> = epochs.iter().map(|e| e.0).collect();
+    let samples = imu_rate_output(&input, &ep_idx, &ep_states, &sol)?;
     Ok(SmootherOutput {
-        samples,
+        samples: samples.iter().map(|s| NavSample::from_state(s, None)).collect(),
         epochs: ep_states.iter().map(|s| NavSample::from_state(s, None)).collect(),
         biases: sol.states.iter().map(|s| (s.gyro_bias, s.accel_bias)).collect(),
         gnss_factors,
