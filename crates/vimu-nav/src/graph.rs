@@ -7,7 +7,7 @@
 //! in an interpreter embedded with pyo3. Everything GTSAM-specific sits behind
 //! [`FactorGraphBackend`], so a cxx backend can replace it where the headers exist.
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
 use pyo3::prelude::*;
 use std::ffi::CString;
 
@@ -96,9 +96,17 @@ pub enum SolveMode {
     Incremental,
 }
 
+/// The marginal covariance of an epoch's position, velocity and attitude in the problem's
+/// navigation frame, ordered and signed as the EKF's error state (so that both solvers' standard
+/// deviations mean the same): `δr = r̂ - r` (m), `δv = v̂ - v` (m/s), `φ` with `R = exp(φ×) R̂`
+/// (rad), where `r, v, R` are the true values and the hatted ones the solution.
+pub type NavCovariance = SMatrix<f64, 9, 9>;
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct GraphSolution {
     pub states: Vec<GraphState>,
+    /// One per state: its marginal covariance at the solution.
+    pub covariances: Vec<NavCovariance>,
     /// Total weighted squared error of all factors at the solution.
     pub error: f64,
 }
@@ -170,6 +178,61 @@ fn check(problem: &GraphProblem) -> Result<(), GraphError> {
         }
     }
     Ok(())
+}
+
+/// A covariance in GTSAM's tangent coordinates of (Pose3, velocity) at attitude `att` as a
+/// [`NavCovariance`]. GTSAM moves a Pose3 by `ξ = [ξ_r, ξ_t]` as `(R Exp(ξ_r), t + R ξ_t)` to first
+/// order (its translation tangent is in the body frame) and a velocity by adding `ξ_v`; the true
+/// state is the solution moved by `ξ`, so `δr = -R ξ_t`, `δv = -ξ_v`, `φ = R ξ_r`.
+fn nav_covariance(tangent: &SMatrix<f64, 9, 9>, att: &UnitQuaternion<f64>) -> NavCovariance {
+    let r = att.to_rotation_matrix().into_inner();
+    let mut t = SMatrix::<f64, 9, 9>::zeros();
+    t.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-r));
+    t.fixed_view_mut::<3, 3>(3, 6).copy_from(&(-Matrix3::identity()));
+    t.fixed_view_mut::<3, 3>(6, 0).copy_from(&r);
+    let c = t * tangent * t.transpose();
+    (c + c.transpose()) * 0.5
+}
+
+/// The backend's flat row-major 9x9 tangent-coordinate covariances (one per state) as
+/// [`NavCovariance`]s; a covariance that is not finite or has a negative variance is an error,
+/// not a row of NaN in the solution.
+pub(crate) fn covariances_from_backend(
+    flat: &[f64],
+    states: &[GraphState],
+) -> Result<Vec<NavCovariance>, GraphError> {
+    if flat.len() != 81 * states.len() {
+        return Err(GraphError::Backend(format!(
+            "backend returned {} covariance values for {} states",
+            flat.len(),
+            states.len()
+        )));
+    }
+    flat.chunks_exact(81)
+        .zip(states)
+        .enumerate()
+        .map(|(k, (c, s))| {
+            let m = SMatrix::<f64, 9, 9>::from_row_slice(c);
+            if !m.iter().all(|x| x.is_finite()) || (0..9).any(|i| m[(i, i)] < 0.0) {
+                return Err(GraphError::Backend(format!(
+                    "marginal covariance of state {k} (t = {} s) is not a covariance",
+                    s.t
+                )));
+            }
+            Ok(nav_covariance(&m, &s.att))
+        })
+        .collect()
+}
+
+/// The backend's Python module, loaded into the embedded interpreter.
+pub(crate) fn backend_module(py: Python<'_>) -> PyResult<Bound<'_, PyModule>> {
+    let sys = py.import("sys")?;
+    let path = sys.getattr("path")?;
+    if !path.contains(PY_SITE)? {
+        path.call_method1("insert", (0, PY_SITE))?;
+    }
+    let code = CString::new(BACKEND_PY).expect("backend source has no NUL");
+    PyModule::from_code(py, &code, c"vimu_gtsam_backend.py", c"vimu_gtsam_backend")
 }
 
 fn flat_state(s: &GraphState) -> Vec<f64> {
@@ -244,15 +307,9 @@ impl PyGtsam {
             SolveMode::Incremental => "incremental",
         };
 
-        let (flat, error): (Vec<f64>, f64) = Python::attach(|py| -> PyResult<(Vec<f64>, f64)> {
-            let sys = py.import("sys")?;
-            let path = sys.getattr("path")?;
-            if !path.contains(PY_SITE)? {
-                path.call_method1("insert", (0, PY_SITE))?;
-            }
-            let code = CString::new(BACKEND_PY).expect("backend source has no NUL");
-            let module = PyModule::from_code(py, &code, c"vimu_gtsam_backend.py", c"vimu_gtsam_backend")?;
-            module
+        type Flat = (Vec<f64>, Vec<f64>, f64);
+        let (flat, cov, error): Flat = Python::attach(|py| -> PyResult<Flat> {
+            backend_module(py)?
                 .getattr("solve")?
                 .call1((
                     mode_s,
@@ -279,7 +336,7 @@ impl PyGtsam {
                 p.epochs.len()
             )));
         }
-        let states = p
+        let states: Vec<GraphState> = p
             .epochs
             .iter()
             .zip(flat.chunks_exact(16))
@@ -292,7 +349,12 @@ impl PyGtsam {
                 accel_bias: Vector3::new(c[13], c[14], c[15]),
             })
             .collect();
-        Ok(GraphSolution { states, error })
+        let covariances = covariances_from_backend(&cov, &states)?;
+        Ok(GraphSolution {
+            states,
+            covariances,
+            error,
+        })
     }
 }
 
@@ -410,6 +472,222 @@ mod tests {
         }
         let (ep, _, _) = max_errors(&turn, &b);
         assert!(ep < 0.01, "{ep}");
+    }
+
+    /// A graph with the smoother's variables (Pose3 X(k), velocity V(k)) whose factors are
+    /// all linear in the navigation-frame error state, built at its exact solution (zero
+    /// residual): isotropic pose priors (isotropic, so that their meaning does not depend on
+    /// GTSAM's tangent convention), GPS fixes with a lever arm and anisotropic sigmas, a velocity
+    /// prior and velocity differences, and a custom factor tying each position to the
+    /// previous one through the velocity (`t_k - t_{k-1} - v_{k-1} dt`).
+    const LINEAR_GRAPH_PY: &str = r#"
+import numpy as np
+import gtsam
+from gtsam.symbol_shorthand import X, V
+
+def run(backend, quats, pos, vel, lever, s_rot, s_pos, s_gps, s_vel0, s_dv, s_link, dt):
+    n = len(pos)
+    lever = np.array(lever)
+    pos = [np.array(p) for p in pos]
+    vel = [np.array(v) for v in vel]
+    rot = [gtsam.Rot3.Quaternion(*q) for q in quats]
+    graph = gtsam.NonlinearFactorGraph()
+    values = gtsam.Values()
+    for k in range(n):
+        values.insert(X(k), gtsam.Pose3(rot[k], pos[k]))
+        values.insert(V(k), vel[k])
+        graph.add(gtsam.PriorFactorPose3(X(k), values.atPose3(X(k)),
+                  gtsam.noiseModel.Diagonal.Sigmas(np.array([s_rot] * 3 + [s_pos] * 3))))
+        graph.add(gtsam.GPSFactorArm(X(k), pos[k] + rot[k].matrix() @ lever, lever,
+                  gtsam.noiseModel.Diagonal.Sigmas(np.array(s_gps))))
+    graph.add(gtsam.PriorFactorVector(V(0), vel[0], gtsam.noiseModel.Isotropic.Sigma(3, s_vel0)))
+
+    def link(offset):
+        def error(this, v, H):
+            a, b = v.atPose3(this.keys()[0]), v.atPose3(this.keys()[1])
+            va = v.atVector(this.keys()[2])
+            if H is not None:
+                # d translation / d tangent = [0, R] in GTSAM's body-frame translation tangent.
+                H[0] = np.hstack([np.zeros((3, 3)), -a.rotation().matrix()])
+                H[1] = np.hstack([np.zeros((3, 3)), b.rotation().matrix()])
+                H[2] = -dt * np.eye(3)
+            return b.translation() - a.translation() - va * dt - offset
+        return error
+
+    for k in range(1, n):
+        graph.add(gtsam.BetweenFactorVector(V(k - 1), V(k), vel[k] - vel[k - 1],
+                  gtsam.noiseModel.Diagonal.Sigmas(np.array(s_dv))))
+        graph.add(gtsam.CustomFactor(gtsam.noiseModel.Isotropic.Sigma(3, s_link), [X(k - 1), X(k), V(k - 1)],
+                  link(pos[k] - pos[k - 1] - vel[k - 1] * dt)))
+    result = gtsam.LevenbergMarquardtOptimizer(graph, values).optimize()
+    batch = backend.epoch_covariances(backend.joint_marginals(graph, result), n)
+    isam = gtsam.ISAM2()
+    isam.update(graph, values)
+    incremental = backend.epoch_covariances(backend.joint_marginals(None, None, isam), n)
+    return batch, incremental, graph.error(result)
+"#;
+
+    fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
+        Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
+    }
+
+    /// The linear graph's data: states at the solution, lever arm, sigmas.
+    struct LinearGraph {
+        states: Vec<GraphState>,
+        dt: f64,
+        lever: Vector3<f64>,
+        s_rot: f64,
+        s_pos: f64,
+        s_gps: Vector3<f64>,
+        s_vel0: f64,
+        s_dv: Vector3<f64>,
+        s_link: f64,
+    }
+
+    /// A factor's rows: (first column, 3x3 block) pairs, and the sigma of each row.
+    type Rows = (Vec<(usize, Matrix3<f64>)>, Vector3<f64>);
+
+    impl LinearGraph {
+        fn new() -> Self {
+            let dt = 1.0;
+            let rpy_deg: [(f64, f64, f64); 4] = [
+                (5.0, 0.0, 30.0),
+                (-3.0, 0.0, 120.0),
+                (2.0, 4.0, -150.0),
+                (0.0, 0.0, -60.0),
+            ];
+            let states = rpy_deg
+                .iter()
+                .enumerate()
+                .map(|(k, &(r, p, y))| {
+                    let kf = k as f64;
+                    GraphState {
+                        t: kf * dt,
+                        pos: Vector3::new(10.0 * kf, 3.0 * kf, -0.5 * kf),
+                        vel: Vector3::new(10.0, 3.0 + 0.1 * kf, -0.5),
+                        att: UnitQuaternion::from_euler_angles(
+                            r.to_radians(),
+                            p.to_radians(),
+                            y.to_radians(),
+                        ),
+                        gyro_bias: Vector3::zeros(),
+                        accel_bias: Vector3::zeros(),
+                    }
+                })
+                .collect();
+            LinearGraph {
+                states,
+                dt,
+                lever: Vector3::new(0.5, -0.3, -1.2),
+                s_rot: 0.02,
+                s_pos: 0.5,
+                s_gps: Vector3::new(0.02, 0.03, 0.05),
+                s_vel0: 0.1,
+                s_dv: Vector3::new(0.01, 0.02, 0.03),
+                s_link: 0.05,
+            }
+        }
+
+        /// GTSAM's batch and ISAM2 covariances through the backend's extraction, and the
+        /// graph's error at the batch result.
+        fn gtsam(&self) -> (Vec<f64>, Vec<f64>, f64) {
+            let v3 = |v: &Vector3<f64>| v.as_slice().to_vec();
+            let quats: Vec<Vec<f64>> = self
+                .states
+                .iter()
+                .map(|s| {
+                    let q = s.att.quaternion();
+                    vec![q.w, q.i, q.j, q.k]
+                })
+                .collect();
+            Python::attach(|py| {
+                let code = CString::new(LINEAR_GRAPH_PY).unwrap();
+                let test = PyModule::from_code(py, &code, c"linear_graph.py", c"linear_graph")?;
+                test.getattr("run")?
+                    .call1((
+                        backend_module(py)?,
+                        quats,
+                        self.states.iter().map(|s| v3(&s.pos)).collect::<Vec<_>>(),
+                        self.states.iter().map(|s| v3(&s.vel)).collect::<Vec<_>>(),
+                        v3(&self.lever),
+                        self.s_rot,
+                        self.s_pos,
+                        v3(&self.s_gps),
+                        self.s_vel0,
+                        v3(&self.s_dv),
+                        self.s_link,
+                        self.dt,
+                    ))?
+                    .extract()
+            })
+            .unwrap()
+        }
+
+        /// The same factors by hand in the EKF's error state [δr, δv, φ] of every epoch (true =
+        /// estimate - δr, estimate - δv, exp(φ×) R̂): `(JᵀΣ⁻¹J)⁻¹`.
+        fn covariance(&self) -> nalgebra::DMatrix<f64> {
+            let n = self.states.len();
+            let i3 = Matrix3::identity();
+            let col = |k: usize, block: usize| 9 * k + 3 * block;
+            let mut rows: Vec<Rows> = Vec::new();
+            for (k, s) in self.states.iter().enumerate() {
+                let r = s.att.to_rotation_matrix().into_inner();
+                // Pose prior: rotation tangent R̂ᵀφ, translation tangent -R̂ᵀδr.
+                rows.push((vec![(col(k, 2), r.transpose())], Vector3::repeat(self.s_rot)));
+                rows.push((vec![(col(k, 0), -r.transpose())], Vector3::repeat(self.s_pos)));
+                // Antenna r + R l: -δr + φ × (R̂ l).
+                rows.push((
+                    vec![(col(k, 0), -i3), (col(k, 2), -skew(&(r * self.lever)))],
+                    self.s_gps,
+                ));
+            }
+            rows.push((vec![(col(0, 1), -i3)], Vector3::repeat(self.s_vel0)));
+            for k in 1..n {
+                rows.push((vec![(col(k, 1), -i3), (col(k - 1, 1), i3)], self.s_dv));
+                let link = vec![
+                    (col(k, 0), -i3),
+                    (col(k - 1, 0), i3),
+                    (col(k - 1, 1), i3 * self.dt),
+                ];
+                rows.push((link, Vector3::repeat(self.s_link)));
+            }
+            let mut j = nalgebra::DMatrix::<f64>::zeros(3 * rows.len(), 9 * n);
+            for (i, (blocks, sigma)) in rows.iter().enumerate() {
+                for (c, m) in blocks {
+                    for a in 0..3 {
+                        for b in 0..3 {
+                            j[(3 * i + a, c + b)] += m[(a, b)] / sigma[a];
+                        }
+                    }
+                }
+            }
+            (j.transpose() * &j).cholesky().unwrap().inverse()
+        }
+    }
+
+    #[test]
+    fn marginals_match_the_hand_solved_covariance_of_a_linear_graph() {
+        let g = LinearGraph::new();
+        let (batch, incremental, error) = g.gtsam();
+        assert!(error < 1e-20, "the graph is not at its solution: error {error}");
+        let expected = g.covariance();
+        for (name, flat) in [("batch", &batch), ("ISAM2", &incremental)] {
+            let got = covariances_from_backend(flat, &g.states).unwrap();
+            for (k, c) in got.iter().enumerate() {
+                let e = expected.view((9 * k, 9 * k), (9, 9));
+                for a in 0..9 {
+                    for b in 0..9 {
+                        let rel = (c[(a, b)] - e[(a, b)]).abs() / (e[(a, a)] * e[(b, b)]).sqrt();
+                        assert!(
+                            rel < 1e-9,
+                            "{name} epoch {k} ({a}, {b}): {} against {} (relative {rel:e})",
+                            c[(a, b)],
+                            e[(a, b)]
+                        );
+                    }
+                }
+            }
+        }
     }
 
     #[test]

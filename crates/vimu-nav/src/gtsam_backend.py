@@ -19,6 +19,32 @@ def _params(gravity, coriolis, noise):
     return p
 
 
+def joint_marginals(graph, result, isam=None):
+    """The joint-marginal query of a solved problem: ISAM2's own Bayes tree (linearized where
+    ISAM2 last relinearized), or for batch one Marginals (a Cholesky factorization of the
+    whole graph linearized at the result)."""
+    if isam is not None:
+        return isam.jointMarginalCovariance
+    return gtsam.Marginals(graph, result).jointMarginalCovariance
+
+
+def epoch_covariances(joint, n):
+    """Flat row-major 9x9 joint marginal covariance of (X(k), V(k)) for each k < n, in GTSAM's
+    tangent coordinates: Pose3 rotation then translation (both in the body frame), then
+    velocity (navigation frame). The blocks are taken by key because a JointMarginal's full
+    matrix need not follow the query order."""
+    out = []
+    for k in range(n):
+        j = joint([X(k), V(k)])
+        c = np.empty((9, 9))
+        c[:6, :6] = j.at(X(k), X(k))
+        c[:6, 6:] = j.at(X(k), V(k))
+        c[6:, :6] = j.at(V(k), X(k))
+        c[6:, 6:] = j.at(V(k), V(k))
+        out.extend(c.ravel().tolist())
+    return out
+
+
 def solve(mode, gravity, coriolis, noise, lever_arm, init, init_sigma, epoch_t, imu_start, imu, gnss, guess=None):
     """init: [px,py,pz, vx,vy,vz, qw,qx,qy,qz, bgx,bgy,bgz, bax,bay,baz];
     init_sigma: [pos, vel, att, gyro bias, accel bias] (one sigma each, SI);
@@ -26,7 +52,8 @@ def solve(mode, gravity, coriolis, noise, lever_arm, init, init_sigma, epoch_t, 
     k-1 and k (len = epochs + 1); gnss: flat [valid, px, py, pz, sx, sy, sz] per epoch.
     guess: optional flat initial values in the layout of init, one per epoch (otherwise the
     states are dead-reckoned from the prior, which diverges for long low-cost runs).
-    Returns flat [px,py,pz, vx,vy,vz, qw,qx,qy,qz, bg(3), ba(3)] per epoch and the final error."""
+    Returns flat [px,py,pz, vx,vy,vz, qw,qx,qy,qz, bg(3), ba(3)] per epoch, the epochs'
+    covariances (epoch_covariances) and the final error."""
     params = _params(gravity, coriolis, noise)
     imu = np.asarray(imu, dtype=float).reshape(-1, 7)
     gnss = np.asarray(gnss, dtype=float).reshape(-1, 7)
@@ -99,6 +126,7 @@ def solve(mode, gravity, coriolis, noise, lever_arm, init, init_sigma, epoch_t, 
         lm.setMaxIterations(100)
         result = gtsam.LevenbergMarquardtOptimizer(every, values, lm).optimize()
     error = every.error(result)
+    cov = epoch_covariances(joint_marginals(every, result, isam), n)
 
     out = []
     for k in range(n):
@@ -108,4 +136,4 @@ def solve(mode, gravity, coriolis, noise, lever_arm, init, init_sigma, epoch_t, 
         out.extend(list(p.translation()) + list(result.atVector(V(k))))
         out.extend([qq.w(), qq.x(), qq.y(), qq.z()])
         out.extend(list(b.gyroscope()) + list(b.accelerometer()))
-    return out, error
+    return out, cov, error
