@@ -61,6 +61,10 @@ pub struct SmootherConfig {
     pub outages: Vec<(f64, f64)>,
     pub mode: SolveMode,
     pub earth: EarthHandling,
+    /// About the longest time between graph states, s: a longer gap between fixes (and the
+    /// data after the last one) gets states without a fix, so that every output sample lies
+    /// between two solved states that are close in time.
+    pub epoch_interval_s: f64,
 }
 
 impl SmootherConfig {
@@ -71,6 +75,7 @@ impl SmootherConfig {
             outages: Vec::new(),
             mode: SolveMode::Batch,
             earth: EarthHandling::Compensated,
+            epoch_interval_s: 1.0,
         }
     }
 }
@@ -231,6 +236,40 @@ fn select_epochs<'f>(
     epochs
 }
 
+/// `epochs` with states without a fix added wherever two are more than 1.5 `interval` apart
+/// (the gap cut into equal pieces of about `interval`), and from the last one to the last
+/// IMU sample. Equal pieces rather than a state every `interval`: fixes that are a sample
+/// more than `interval` apart must not each get a companion state one sample away.
+fn add_unaided_epochs<'f>(
+    epochs: &[(usize, Option<&'f GnssFix>)],
+    incs: &[IncrementSample],
+    t0: f64,
+    interval: f64,
+) -> Vec<(usize, Option<&'f GnssFix>)> {
+    let time = |idx: usize| if idx == 0 { t0 } else { incs[idx - 1].t };
+    let mut ends = epochs.to_vec();
+    if ends.last().is_some_and(|e| e.0 < incs.len()) {
+        ends.push((incs.len(), None));
+    }
+    let mut out = Vec::with_capacity(ends.len());
+    out.push(ends[0]);
+    for pair in ends.windows(2) {
+        let (a, b) = (pair[0].0, pair[1].0);
+        let (ta, tb) = (time(a), time(b));
+        let pieces = ((tb - ta) / interval).round().max(1.0) as usize;
+        for i in 1..pieces {
+            let target = ta + (tb - ta) * i as f64 / pieces as f64;
+            // The first state at or after the target time.
+            let idx = incs.partition_point(|s| s.t < target) + 1;
+            if idx > out.last().map_or(0, |e| e.0) && idx < b {
+                out.push((idx, None));
+            }
+        }
+        out.push(pair[1]);
+    }
+    out
+}
+
 /// The graph problem over `epochs` and the initial guess of each epoch from the reference;
 /// also the number of GNSS factors.
 fn build_problem(
@@ -386,6 +425,13 @@ pub fn run_smoother(
             "fewer than one GNSS epoch after the initial time".into(),
         ));
     }
+    if !(cfg.epoch_interval_s.is_finite() && cfg.epoch_interval_s > 0.0) {
+        return Err(NavError::Input(format!(
+            "smoother epoch interval {} s is not positive",
+            cfg.epoch_interval_s
+        )));
+    }
+    let epochs = add_unaided_epochs(&epochs, &imu[start..], init.state.t, cfg.epoch_interval_s);
 
     let lat_mean = gnss.iter().map(|f| f.lat).sum::<f64>() / gnss.len() as f64;
     let h_mean = gnss.iter().map(|f| f.h).sum::<f64>() / gnss.len() as f64;
@@ -417,4 +463,56 @@ pub fn run_smoother(
         gnss_factors,
         graph_error: sol.error,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fix_at(t: f64) -> GnssFix {
+        GnssFix {
+            t,
+            lat: 0.5,
+            lon: 0.2,
+            h: 10.0,
+            std_ned: Vector3::repeat(0.02),
+            status: vimu_io::GnssStatus::Fixed,
+            num_sats: 20,
+            vel_ned: None,
+            std_vel: None,
+        }
+    }
+
+    #[test]
+    fn unaided_states_cut_long_gaps_and_reach_the_last_sample() {
+        let incs: Vec<IncrementSample> = (0..1050)
+            .map(|k| IncrementSample {
+                t: (k + 1) as f64 * 0.01,
+                dt: 0.01,
+                dtheta: Vector3::zeros(),
+                dvel: Vector3::zeros(),
+            })
+            .collect();
+        // Fixes at 1, 2, 3 s, a 4 s gap, then one 1.01 s later; the data run 2.49 s longer.
+        let fixes: Vec<GnssFix> = [1.0, 2.0, 3.0, 7.0, 8.01].iter().map(|&t| fix_at(t)).collect();
+        let chosen = select_epochs(&incs, &fixes, 0.0);
+        assert_eq!(chosen.len(), 6);
+        let epochs = add_unaided_epochs(&chosen, &incs, 0.0, 1.0);
+        let time = |idx: usize| if idx == 0 { 0.0 } else { incs[idx - 1].t };
+        let with_fix: Vec<f64> = epochs.iter().filter_map(|e| e.1.map(|f| f.t)).collect();
+        assert_eq!(
+            with_fix,
+            vec![1.0, 2.0, 3.0, 7.0, 8.01],
+            "every fix keeps its state"
+        );
+        assert_eq!(epochs.last().map(|e| e.0), Some(incs.len()));
+        for w in epochs.windows(2) {
+            let gap = time(w[1].0) - time(w[0].0);
+            assert!(w[1].0 > w[0].0 && gap <= 1.5 + 1e-9, "{:?} {:?}", w[0].0, w[1].0);
+        }
+        // The initial state, 3 states in the 4 s gap, none beside the fix 1.01 s after the
+        // previous one, one in the 2.49 s tail, and the last sample.
+        let unaided: Vec<usize> = epochs.iter().filter(|e| e.1.is_none()).map(|e| e.0).collect();
+        assert_eq!(unaided.len(), 1 + 3 + 1 + 1, "{unaided:?}");
+    }
 }
