@@ -32,7 +32,7 @@
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use vimu_core::attitude::{quat_from_rotvec, skew};
 use vimu_core::earth::{earth_rate_ned, normal_gravity, radii, transport_rate_ned};
-use vimu_core::{Euler, Geodetic, IncrementSample, NavState, mechanize_step};
+use vimu_core::{Geodetic, IncrementSample, NavState, mechanize_step};
 use vimu_io::GnssFix;
 
 use crate::input::{InitialState, in_outage};
@@ -264,24 +264,8 @@ fn initial_covariance(init: &InitialState, m: &ImuStochastic) -> Mat21 {
     p
 }
 
-/// Roll, pitch, yaw standard deviations from the covariance of `φ` (NED): the horizontal
-/// part is turned into the heading frame, where its components are roll and pitch errors.
-fn attitude_std(p_att: &Matrix3<f64>, att: &UnitQuaternion<f64>) -> Vector3<f64> {
-    let yaw = Euler::from_quat(att).yaw;
-    let (s, c) = yaw.sin_cos();
-    let r = Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0);
-    let q = r * p_att * r.transpose();
-    Vector3::new(q[(0, 0)], q[(1, 1)], q[(2, 2)]).map(|x| x.max(0.0).sqrt())
-}
-
 fn sample_std(p: &Mat21, att: &UnitQuaternion<f64>) -> SampleStd {
-    let d =
-        |i: usize| Vector3::new(p[(i, i)], p[(i + 1, i + 1)], p[(i + 2, i + 2)]).map(|x| x.max(0.0).sqrt());
-    SampleStd {
-        pos_ned: d(P),
-        vel_ned: d(V),
-        rpy: attitude_std(&p.fixed_view::<3, 3>(A, A).into_owned(), att),
-    }
+    SampleStd::from_covariance(&p.fixed_view::<9, 9>(0, 0).into_owned(), att)
 }
 
 /// One Kalman update of dimension 3 in Joseph form; returns the state correction and the NIS.

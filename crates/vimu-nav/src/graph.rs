@@ -359,7 +359,7 @@ impl PyGtsam {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     const G: f64 = 9.8;
@@ -532,8 +532,8 @@ def run(backend, quats, pos, vel, lever, s_rot, s_pos, s_gps, s_vel0, s_dv, s_li
     }
 
     /// The linear graph's data: states at the solution, lever arm, sigmas.
-    struct LinearGraph {
-        states: Vec<GraphState>,
+    pub(crate) struct LinearGraph {
+        pub(crate) states: Vec<GraphState>,
         dt: f64,
         lever: Vector3<f64>,
         s_rot: f64,
@@ -548,7 +548,7 @@ def run(backend, quats, pos, vel, lever, s_rot, s_pos, s_gps, s_vel0, s_dv, s_li
     type Rows = (Vec<(usize, Matrix3<f64>)>, Vector3<f64>);
 
     impl LinearGraph {
-        fn new() -> Self {
+        pub(crate) fn new() -> Self {
             let dt = 1.0;
             let rpy_deg: [(f64, f64, f64); 4] = [
                 (5.0, 0.0, 30.0),
@@ -590,7 +590,7 @@ def run(backend, quats, pos, vel, lever, s_rot, s_pos, s_gps, s_vel0, s_dv, s_li
 
         /// GTSAM's batch and ISAM2 covariances through the backend's extraction, and the
         /// graph's error at the batch result.
-        fn gtsam(&self) -> (Vec<f64>, Vec<f64>, f64) {
+        pub(crate) fn gtsam(&self) -> (Vec<f64>, Vec<f64>, f64) {
             let v3 = |v: &Vector3<f64>| v.as_slice().to_vec();
             let quats: Vec<Vec<f64>> = self
                 .states
@@ -601,11 +601,13 @@ def run(backend, quats, pos, vel, lever, s_rot, s_pos, s_gps, s_vel0, s_dv, s_li
                 })
                 .collect();
             Python::attach(|py| {
+                // First: loading the backend puts gtsam and numpy on the path.
+                let backend = backend_module(py)?;
                 let code = CString::new(LINEAR_GRAPH_PY).unwrap();
                 let test = PyModule::from_code(py, &code, c"linear_graph.py", c"linear_graph")?;
                 test.getattr("run")?
                     .call1((
-                        backend_module(py)?,
+                        backend,
                         quats,
                         self.states.iter().map(|s| v3(&s.pos)).collect::<Vec<_>>(),
                         self.states.iter().map(|s| v3(&s.vel)).collect::<Vec<_>>(),
@@ -625,7 +627,7 @@ def run(backend, quats, pos, vel, lever, s_rot, s_pos, s_gps, s_vel0, s_dv, s_li
 
         /// The same factors by hand in the EKF's error state [δr, δv, φ] of every epoch (true =
         /// estimate - δr, estimate - δv, exp(φ×) R̂): `(JᵀΣ⁻¹J)⁻¹`.
-        fn covariance(&self) -> nalgebra::DMatrix<f64> {
+        pub(crate) fn covariance(&self) -> nalgebra::DMatrix<f64> {
             let n = self.states.len();
             let i3 = Matrix3::identity();
             let col = |k: usize, block: usize| 9 * k + 3 * block;

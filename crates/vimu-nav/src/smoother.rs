@@ -27,6 +27,13 @@
 //! model is used as the walk density. It has no scale-factor states. Output at the IMU rate:
 //! from each solved epoch the vimu-core mechanization runs to the next with the epoch's
 //! biases removed, and the mismatch at the next epoch is spread linearly over the interval.
+//!
+//! **Deviations.** Each epoch's marginal covariance (GTSAM's Marginals after Levenberg-Marquardt,
+//! ISAM2's own joint marginals) arrives from [`crate::graph`] in the EKF's error state of the
+//! tangent frame, is turned into the local NED frame at the epoch and into deviations by the
+//! EKF's own rule ([`SampleStd::from_covariance`]). Between epochs, which are at most about
+//! 1.5 s apart because gaps get states without a fix, the covariance is interpolated linearly
+//! in time, as the RTS smoother does between its checkpoints.
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use vimu_core::attitude::{attitude_error, quat_from_rotvec};
@@ -37,13 +44,13 @@ use vimu_core::earth::{
 use vimu_core::{Geodetic, IncrementSample, Mechanizer, NavState};
 use vimu_io::GnssFix;
 
-use crate::ekf::{EkfConfig, ImuErrors, run_ekf};
+use crate::ekf::{EkfConfig, ImuErrors, Mat9, run_ekf};
 use crate::graph::{
     FactorGraphBackend, GnssPosition, GraphEpoch, GraphProblem, GraphSolution, GraphState, ImuMeasurement,
-    ImuNoise, PriorSigmas, SolveMode,
+    ImuNoise, NavCovariance, PriorSigmas, SolveMode,
 };
 use crate::input::{InitialState, in_outage};
-use crate::solution::NavSample;
+use crate::solution::{NavSample, SampleStd};
 use crate::{ImuStochastic, NavError};
 
 /// How the Earth's rotation and gravity field meet GTSAM's fixed-gravity model.
@@ -84,8 +91,11 @@ impl SmootherConfig {
 pub struct SmootherOutput {
     /// At the IMU rate from the initial time on.
     pub samples: Vec<NavSample>,
-    /// The solved states at the graph epochs, geodetic.
+    /// The solved states at the graph epochs, geodetic, with their marginal deviations.
     pub epochs: Vec<NavSample>,
+    /// `(t, covariance of δr, δv, φ)` at each epoch, GTSAM's marginal in the EKF's error state
+    /// and local NED frame (as [`crate::EkfOutput::covariances`]).
+    pub covariances: Vec<(f64, Mat9)>,
     /// Gyro and accelerometer bias at each epoch.
     pub biases: Vec<(Vector3<f64>, Vector3<f64>)>,
     pub gnss_factors: usize,
@@ -129,6 +139,16 @@ impl Tangent {
     fn state(&self, s: &NavState) -> (Vector3<f64>, Vector3<f64>, UnitQuaternion<f64>) {
         let q = self.rot_nt(&s.pos);
         (self.pos(&s.pos), q * s.vel_ned, q * s.att)
+    }
+    /// A covariance of the error state in this frame as one in the local NED frame at `g`.
+    fn ned_covariance(&self, c: &NavCovariance, g: &Geodetic) -> Mat9 {
+        let c_tn = self.c_nt(g).transpose();
+        let mut b = Mat9::zeros();
+        for i in 0..3 {
+            b.fixed_view_mut::<3, 3>(3 * i, 3 * i).copy_from(&c_tn);
+        }
+        let p = b * c * b.transpose();
+        (p + p.transpose()) * 0.5
     }
     fn nav_state(&self, t: f64, g: &GraphState) -> Result<NavState, NavError> {
         let pos = self.geodetic(&g.pos)?;
@@ -449,20 +469,66 @@ pub fn run_smoother(
     };
     let (problem, guess, gnss_factors) = build_problem(&input, &epochs, init, cfg, coriolis);
     let sol = backend.solve_from(&problem, cfg.mode, &guess)?;
+    if sol.states.len() != epochs.len() || sol.covariances.len() != epochs.len() {
+        return Err(NavError::Numerical(format!(
+            "factor-graph backend returned {} states and {} covariances for {} epochs",
+            sol.states.len(),
+            sol.covariances.len(),
+            epochs.len()
+        )));
+    }
 
     let mut ep_states = Vec::with_capacity(sol.states.len());
     for s in &sol.states {
         ep_states.push(tan.nav_state(s.t, s)?);
     }
+    let ep_cov: Vec<Mat9> = ep_states
+        .iter()
+        .zip(&sol.covariances)
+        .map(|(s, c)| tan.ned_covariance(c, &s.pos))
+        .collect();
     let ep_idx: Vec<usize> = epochs.iter().map(|e| e.0).collect();
-    let samples = imu_rate_output(&input, &ep_idx, &ep_states, &sol)?;
+    let states = imu_rate_output(&input, &ep_idx, &ep_states, &sol)?;
     Ok(SmootherOutput {
-        samples: samples.iter().map(|s| NavSample::from_state(s, None)).collect(),
-        epochs: ep_states.iter().map(|s| NavSample::from_state(s, None)).collect(),
+        samples: with_deviations(&states, &ep_states, &ep_cov),
+        epochs: ep_states
+            .iter()
+            .zip(&ep_cov)
+            .map(|(s, p)| NavSample::from_state(s, Some(SampleStd::from_covariance(p, &s.att))))
+            .collect(),
+        covariances: ep_states
+            .iter()
+            .map(|s| s.t)
+            .zip(ep_cov.iter().copied())
+            .collect(),
         biases: sol.states.iter().map(|s| (s.gyro_bias, s.accel_bias)).collect(),
         gnss_factors,
         graph_error: sol.error,
     })
+}
+
+/// The IMU-rate states with deviations: at an epoch its marginal; between two epochs (at most
+/// about 1.5 s apart, see [`add_unaided_epochs`]) the covariance interpolated linearly in time,
+/// as the RTS smoother does between its checkpoints, then turned into deviations at the
+/// sample's own attitude.
+fn with_deviations(states: &[NavState], ep_states: &[NavState], ep_cov: &[Mat9]) -> Vec<NavSample> {
+    let mut e = 0;
+    states
+        .iter()
+        .map(|s| {
+            while e + 2 < ep_states.len() && ep_states[e + 1].t <= s.t {
+                e += 1;
+            }
+            let (t0, t1) = (ep_states[e].t, ep_states[(e + 1).min(ep_states.len() - 1)].t);
+            let a = if t1 > t0 {
+                ((s.t - t0) / (t1 - t0)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let p = ep_cov[e] * (1.0 - a) + ep_cov[(e + 1).min(ep_cov.len() - 1)] * a;
+            NavSample::from_state(s, Some(SampleStd::from_covariance(&p, &s.att)))
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -481,6 +547,66 @@ mod tests {
             vel_ned: None,
             std_vel: None,
         }
+    }
+
+    /// The hand-solved linear graph of [`crate::graph::tests`] through the whole path that
+    /// makes the solution's deviations: GTSAM's marginals, the backend's extraction and
+    /// conversion, the tangent-to-local-NED rotation, the deviations.
+    #[test]
+    fn solution_deviations_of_the_linear_graph_follow_its_hand_solved_covariance() {
+        use crate::graph::covariances_from_backend;
+        use crate::graph::tests::LinearGraph;
+        use vimu_core::Euler;
+        let g = LinearGraph::new();
+        let (batch, _, _) = g.gtsam();
+        let expected = g.covariance();
+        let covs = covariances_from_backend(&batch, &g.states).unwrap();
+        let origin = Geodetic::from_degrees(30.5, 114.3, 30.0);
+        let tan = Tangent::new(&origin);
+        let mut level = 0;
+        for (k, (s, c)) in g.states.iter().zip(&covs).enumerate() {
+            let st = tan.nav_state(s.t, s).unwrap();
+            let got = SampleStd::from_covariance(&tan.ned_covariance(c, &st.pos), &st.att);
+            // Local NED at the state from the tangent frame, built from the ECEF rotations.
+            let c_tn = (dcm_ecef_to_ned(origin.lat, origin.lon)
+                * dcm_ecef_to_ned(st.pos.lat, st.pos.lon).transpose())
+            .transpose();
+            let mut b = Mat9::zeros();
+            for i in 0..3 {
+                b.fixed_view_mut::<3, 3>(3 * i, 3 * i).copy_from(&c_tn);
+            }
+            let e = b * expected.fixed_view::<9, 9>(9 * k, 9 * k) * b.transpose();
+            let sd = |i: usize| e[(i, i)].sqrt();
+            let want_pos = Vector3::new(sd(0), sd(1), sd(2));
+            let want_vel = Vector3::new(sd(3), sd(4), sd(5));
+            for (got, want) in [(got.pos_ned, want_pos), (got.vel_ned, want_vel)] {
+                let rel = (got - want).component_div(&want).abs().max();
+                assert!(rel < 1e-9, "epoch {k}: {got} against {want}");
+            }
+            // Roll, pitch, yaw: the Euler angles the solution prints, differentiated
+            // numerically. The columns' convention is that Jacobian at zero pitch; the tangent
+            // frame tilts the local level by up to 5e-6 rad here, hence 1e-5.
+            if Euler::from_quat(&s.att).pitch.abs() > 1e-12 {
+                continue;
+            }
+            level += 1;
+            let euler = |q: &UnitQuaternion<f64>| {
+                let a = Euler::from_quat(q);
+                Vector3::new(a.roll, a.pitch, a.yaw)
+            };
+            let h = 1e-6;
+            let mut jac = Matrix3::zeros();
+            for i in 0..3 {
+                let d = Vector3::ith(i, h);
+                let diff = euler(&(quat_from_rotvec(&d) * st.att)) - euler(&(quat_from_rotvec(&-d) * st.att));
+                jac.set_column(i, &(diff.map(|x| x.sin().atan2(x.cos())) / (2.0 * h)));
+            }
+            let p_att: Matrix3<f64> = e.fixed_view::<3, 3>(6, 6).into_owned();
+            let want = (jac * p_att * jac.transpose()).diagonal().map(f64::sqrt);
+            let rel = (got.rpy - want).component_div(&want).abs().max();
+            assert!(rel < 1e-5, "epoch {k}: attitude {} against {want}", got.rpy);
+        }
+        assert_eq!(level, 3, "the attitude check must see the three level epochs");
     }
 
     #[test]

@@ -8,7 +8,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
 use vimu_core::{Euler, Geodetic, NavState};
 
 use crate::NavError;
@@ -22,6 +22,31 @@ pub struct SampleStd {
     pub vel_ned: Vector3<f64>,
     /// Roll, pitch, yaw.
     pub rpy: Vector3<f64>,
+}
+
+impl SampleStd {
+    /// The deviations from a covariance of the EKF's error state `[δr, δv, φ]` (NED, `φ` with
+    /// `C = exp(φ×) Ĉ`) at attitude `att`; both solvers' columns come from here, so they mean
+    /// the same. Roll and pitch are the components of `φ` in the heading frame (`φ` turned by
+    /// the yaw), yaw its down component. That is the Euler-angle Jacobian at zero pitch; at
+    /// pitch θ the exact first-order errors are δroll = φ_x / cos θ and δyaw = φ_z + tan θ φ_x
+    /// (heading-frame φ), so the columns understate roll by 1 - cos θ (0.1 % at 3 deg) and
+    /// leave out tan θ (5 % at 3 deg) of the roll error in yaw.
+    pub fn from_covariance(p: &SMatrix<f64, 9, 9>, att: &UnitQuaternion<f64>) -> SampleStd {
+        let d = |i: usize| {
+            Vector3::new(p[(i, i)], p[(i + 1, i + 1)], p[(i + 2, i + 2)]).map(|x| x.max(0.0).sqrt())
+        };
+        let yaw = Euler::from_quat(att).yaw;
+        let (s, c) = yaw.sin_cos();
+        let r = Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0);
+        let p_att: Matrix3<f64> = p.fixed_view::<3, 3>(6, 6).into_owned();
+        let q = r * p_att * r.transpose();
+        SampleStd {
+            pos_ned: d(0),
+            vel_ned: d(3),
+            rpy: Vector3::new(q[(0, 0)], q[(1, 1)], q[(2, 2)]).map(|x| x.max(0.0).sqrt()),
+        }
+    }
 }
 
 /// One output sample.
