@@ -211,3 +211,43 @@ fn both_stochastic_models_run_on_the_same_high_grade_data() {
         }
     }
 }
+
+#[test]
+fn smoother_deviations_between_epochs_match_the_marginal_of_a_state_there() {
+    // The solution's deviations between two graph states are their covariances interpolated
+    // linearly; a run with a state added halfway (epoch_interval_s = 0.5 cuts each 1 s
+    // interval) gives the marginal there, against which the interpolation is checked, with
+    // a 30 s outage in which the deviations grow.
+    let (cfg, d) = sim(120.0);
+    let i300 = repo_profile("hguide-i300").unwrap();
+    let imu = corrupt(&d.ideal, &i300, 11).unwrap();
+    let mut sc = SmootherConfig::new(ImuStochastic::from_profile(&i300), cfg.lever_arm);
+    sc.outages = vec![(40.0, 70.0)];
+    let a = run_smoother(&imu, &d.gnss, &init(&d), &sc, &PyGtsam).unwrap();
+    sc.epoch_interval_s = 0.5;
+    let b = run_smoother(&imu, &d.gnss, &init(&d), &sc, &PyGtsam).unwrap();
+    assert_eq!(b.epochs.len(), 2 * a.epochs.len() - 1);
+    // Ratios interpolated / marginal of the position, velocity and attitude deviations.
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [0.0f64; 3]);
+    for e in b.epochs.iter().skip(1).step_by(2) {
+        let i = a.samples.partition_point(|s| s.t < e.t - 1e-9);
+        let (si, sm) = (a.samples[i].std.unwrap(), e.std.unwrap());
+        let r = [
+            si.pos_ned.norm() / sm.pos_ned.norm(),
+            si.vel_ned.norm() / sm.vel_ned.norm(),
+            si.rpy.norm() / sm.rpy.norm(),
+        ];
+        for k in 0..3 {
+            lo[k] = lo[k].min(r[k]);
+            hi[k] = hi[k].max(r[k]);
+        }
+    }
+    println!("interpolated / marginal deviations (pos, vel, att): from {lo:?} to {hi:?}");
+    // Measured: position and velocity from -0.2 % to +1.5 % (above in the first and last
+    // seconds, where the marginal between two fixes lies below those at both), attitude
+    // within 2e-5.
+    assert!(
+        lo.iter().chain(&hi).all(|r| (r - 1.0).abs() < 0.03),
+        "{lo:?} {hi:?}"
+    );
+}
