@@ -27,7 +27,8 @@ pub mod stochastic;
 
 pub use ekf::{EkfConfig, EkfOutput, ImuErrors, run_ekf, run_ins};
 pub use graph::{
-    FactorGraphBackend, GraphEpoch, GraphError, GraphProblem, GraphSolution, ImuNoise, PyGtsam, SolveMode,
+    FactorGraphBackend, GraphEpoch, GraphError, GraphProblem, GraphSolution, ImuNoise, NavCovariance,
+    PyGtsam, SolveMode,
 };
 pub use input::{InitialState, InputConfig, Prepared, align_moving, outage_windows, prepare};
 pub use metrics::{ErrorSeries, Stats, Table, compare, improvement};

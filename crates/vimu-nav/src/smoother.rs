@@ -512,6 +512,8 @@ pub fn run_smoother(
 /// as the RTS smoother does between its checkpoints, then turned into deviations at the
 /// sample's own attitude.
 fn with_deviations(states: &[NavState], ep_states: &[NavState], ep_cov: &[Mat9]) -> Vec<NavSample> {
+    // run_smoother has at least two epochs; the `min`s keep a single one from indexing past
+    // the end.
     let mut e = 0;
     states
         .iter()

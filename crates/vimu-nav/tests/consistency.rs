@@ -43,6 +43,39 @@ fn chi2_quantile(k: f64, z: f64) -> f64 {
     k * (1.0 - a + z * a.sqrt()).powi(3)
 }
 
+/// Sums of `e_a² / P_aa` per axis (δr N E D, δv N E D, φ N E D) after the first 10 s, and
+/// their count: which part of a NEES is cautious or overconfident.
+#[derive(Default)]
+struct PerAxis {
+    sums: [f64; 9],
+    count: usize,
+}
+
+impl PerAxis {
+    fn add(&mut self, t: f64, e: &nalgebra::SVector<f64, 9>, p: &nalgebra::SMatrix<f64, 9, 9>) {
+        if t >= 10.0 {
+            for a in 0..9 {
+                self.sums[a] += e[a] * e[a] / p[(a, a)];
+            }
+            self.count += 1;
+        }
+    }
+
+    fn means(&self) -> String {
+        let m: Vec<String> = self
+            .sums
+            .iter()
+            .map(|s| format!("{:.2}", s / self.count as f64))
+            .collect();
+        format!(
+            "pos {} / vel {} / att {}",
+            m[..3].join(" "),
+            m[3..6].join(" "),
+            m[6..].join(" ")
+        )
+    }
+}
+
 /// Mean NEES (9 dof) per recorded time over `runs` Monte Carlo runs; the fraction of times
 /// inside the two-sided 95 % interval and the grand mean.
 fn nees(
@@ -54,6 +87,7 @@ fn nees(
 ) -> (f64, f64) {
     let mut sums: Vec<f64> = Vec::new();
     let mut times: Vec<f64> = Vec::new();
+    let mut axes = PerAxis::default();
     for r in 0..runs {
         let imu: Vec<IncrementSample> = corrupt(&d.ideal, profile, 1000 + r).unwrap();
         let init = perturbed_initial(
@@ -77,6 +111,7 @@ fn nees(
             let e = nav_error(&est, &d.states[i]);
             let pinv = p.try_inverse().unwrap();
             sums[k] += (e.transpose() * pinv * e)[0];
+            axes.add(*t, &e, p);
         }
     }
     let m = runs as f64;
@@ -95,8 +130,9 @@ fn nees(
     let inside = kept.iter().filter(|a| **a >= lo && **a <= hi).count() as f64 / kept.len() as f64;
     let mean = kept.iter().sum::<f64>() / kept.len() as f64;
     println!(
-        "runs {runs}: 95% band [{lo:.2}, {hi:.2}], inside {:.1} %, mean NEES {mean:.2}",
-        100.0 * inside
+        "runs {runs}: 95% band [{lo:.2}, {hi:.2}], inside {:.1} %, mean NEES {mean:.2}; per axis {}",
+        100.0 * inside,
+        axes.means()
     );
     (inside, mean)
 }
@@ -184,6 +220,7 @@ struct SmootherRuns {
     within_3sigma: usize,
     within_3sigma_small: usize,
     axes: usize,
+    per_axis: PerAxis,
 }
 
 fn smoother_runs(d: &SimData, profile: &SensorProfile, runs: u64, mode: SolveMode) -> SmootherRuns {
@@ -215,6 +252,7 @@ fn smoother_runs(d: &SimData, profile: &SensorProfile, runs: u64, mode: SolveMod
             let q = (e.transpose() * p.try_inverse().unwrap() * e)[0];
             out.nees[k] += q;
             out.nees_small[k] += 100.0 * q;
+            out.per_axis.add(*t, &e, p);
         }
         for (s, truth) in o.samples.iter().zip(&d.states) {
             let e = nav_error(&s.state(), truth);
@@ -252,18 +290,34 @@ fn check_smoother(seconds: f64, runs: u64, mode: SolveMode, min_inside: Option<f
     let r = smoother_runs(&d, &profile, runs, mode);
     let (inside, mean) = band(&r.times, &r.nees, runs);
     let (inside_small, mean_small) = band(&r.times, &r.nees_small, runs);
+    // The run-mean NEES over tenths of the drive: how it follows the manoeuvres.
+    let mut tenths = [(0.0, 0usize); 10];
+    for (t, x) in r.times.iter().zip(&r.nees) {
+        let k = ((t / seconds) * 10.0).floor().clamp(0.0, 9.0) as usize;
+        tenths[k].0 += x / runs as f64;
+        tenths[k].1 += 1;
+    }
+    let tenths: Vec<String> = tenths
+        .iter()
+        .map(|(s, n)| format!("{:.2}", s / *n as f64))
+        .collect();
+    println!(
+        "{mode:?}: mean NEES over each tenth of the drive {}",
+        tenths.join(" ")
+    );
     let frac = r.within_3sigma as f64 / r.axes as f64;
     let frac_small = r.within_3sigma_small as f64 / r.axes as f64;
     println!(
         "{mode:?}, {runs} runs of {seconds} s: NEES inside the 95 % band at {:.1} % of epochs, mean \
          {mean:.2}; deviations 10x too small: inside {:.1} %, mean {mean_small:.1}; position \
          errors within 3 sigma of the solution's columns: {:.2} % of {} axis-samples ({:.1} % \
-         with deviations 10x too small)",
+         with deviations 10x too small); per axis {}",
         100.0 * inside,
         100.0 * inside_small,
         100.0 * frac,
         r.axes,
-        100.0 * frac_small
+        100.0 * frac_small,
+        r.per_axis.means()
     );
     // The EKF's bounds (correlated times, so not 95 %).
     if let Some(min) = min_inside {
