@@ -27,6 +27,13 @@
 //! model is used as the walk density. It has no scale-factor states. Output at the IMU rate:
 //! from each solved epoch the vimu-core mechanization runs to the next with the epoch's
 //! biases removed, and the mismatch at the next epoch is spread linearly over the interval.
+//!
+//! **Deviations.** Each epoch's marginal covariance (GTSAM's Marginals after Levenberg-Marquardt,
+//! ISAM2's own joint marginals) arrives from [`crate::graph`] in the EKF's error state of the
+//! tangent frame, is turned into the local NED frame at the epoch and into deviations by the
+//! EKF's own rule ([`SampleStd::from_covariance`]). Between epochs, which are at most about
+//! 1.5 s apart because gaps get states without a fix, the covariance is interpolated linearly
+//! in time, as the RTS smoother does between its checkpoints.
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use vimu_core::attitude::{attitude_error, quat_from_rotvec};
@@ -37,13 +44,13 @@ use vimu_core::earth::{
 use vimu_core::{Geodetic, IncrementSample, Mechanizer, NavState};
 use vimu_io::GnssFix;
 
-use crate::ekf::{EkfConfig, ImuErrors, run_ekf};
+use crate::ekf::{EkfConfig, ImuErrors, Mat9, run_ekf};
 use crate::graph::{
-    FactorGraphBackend, GnssPosition, GraphEpoch, GraphProblem, GraphState, ImuMeasurement, ImuNoise,
-    PriorSigmas, SolveMode,
+    FactorGraphBackend, GnssPosition, GraphEpoch, GraphProblem, GraphSolution, GraphState, ImuMeasurement,
+    ImuNoise, NavCovariance, PriorSigmas, SolveMode,
 };
 use crate::input::{InitialState, in_outage};
-use crate::solution::NavSample;
+use crate::solution::{NavSample, SampleStd};
 use crate::{ImuStochastic, NavError};
 
 /// How the Earth's rotation and gravity field meet GTSAM's fixed-gravity model.
@@ -61,6 +68,10 @@ pub struct SmootherConfig {
     pub outages: Vec<(f64, f64)>,
     pub mode: SolveMode,
     pub earth: EarthHandling,
+    /// About the longest time between graph states, s: a longer gap between fixes (and the
+    /// data after the last one) gets states without a fix, so that every output sample lies
+    /// between two solved states that are close in time.
+    pub epoch_interval_s: f64,
 }
 
 impl SmootherConfig {
@@ -71,6 +82,7 @@ impl SmootherConfig {
             outages: Vec::new(),
             mode: SolveMode::Batch,
             earth: EarthHandling::Compensated,
+            epoch_interval_s: 1.0,
         }
     }
 }
@@ -79,8 +91,11 @@ impl SmootherConfig {
 pub struct SmootherOutput {
     /// At the IMU rate from the initial time on.
     pub samples: Vec<NavSample>,
-    /// The solved states at the graph epochs, geodetic.
+    /// The solved states at the graph epochs, geodetic, with their marginal deviations.
     pub epochs: Vec<NavSample>,
+    /// `(t, covariance of δr, δv, φ)` at each epoch, GTSAM's marginal in the EKF's error state
+    /// and local NED frame (as [`crate::EkfOutput::covariances`]).
+    pub covariances: Vec<(f64, Mat9)>,
     /// Gyro and accelerometer bias at each epoch.
     pub biases: Vec<(Vector3<f64>, Vector3<f64>)>,
     pub gnss_factors: usize,
@@ -125,6 +140,16 @@ impl Tangent {
         let q = self.rot_nt(&s.pos);
         (self.pos(&s.pos), q * s.vel_ned, q * s.att)
     }
+    /// A covariance of the error state in this frame as one in the local NED frame at `g`.
+    fn ned_covariance(&self, c: &NavCovariance, g: &Geodetic) -> Mat9 {
+        let c_tn = self.c_nt(g).transpose();
+        let mut b = Mat9::zeros();
+        for i in 0..3 {
+            b.fixed_view_mut::<3, 3>(3 * i, 3 * i).copy_from(&c_tn);
+        }
+        let p = b * c * b.transpose();
+        (p + p.transpose()) * 0.5
+    }
     fn nav_state(&self, t: f64, g: &GraphState) -> Result<NavState, NavError> {
         let pos = self.geodetic(&g.pos)?;
         let q = self.rot_nt(&pos).inverse();
@@ -141,76 +166,53 @@ fn max3(v: &Vector3<f64>, floor: f64) -> f64 {
     v.max().max(floor)
 }
 
-/// Runs the smoother from `init` over the IMU increments after `init.state.t`.
-pub fn run_smoother(
-    imu: &[IncrementSample],
-    gnss: &[GnssFix],
-    init: &InitialState,
-    cfg: &SmootherConfig,
-    backend: &dyn FactorGraphBackend,
-) -> Result<SmootherOutput, NavError> {
-    // The forward EKF gives the initial guess of every epoch and the reference for the Earth
-    // compensation.
-    let mut ecfg = EkfConfig::new(cfg.model, cfg.lever_arm);
-    ecfg.outages = cfg.outages.clone();
-    let ekf = run_ekf(imu, gnss, init, &ecfg)?;
-    let reference = &ekf.samples;
-    let start = imu.partition_point(|s| s.t <= init.state.t);
-    let incs = &imu[start..];
-    let tan = Tangent::new(&init.state.pos);
+/// What turning IMU increments into preintegration input needs.
+struct GraphInput<'a> {
+    imu: &'a [IncrementSample],
+    /// First increment after the initial time.
+    start: usize,
+    /// The forward EKF at the IMU rate, the initial state first.
+    reference: &'a [NavSample],
+    tan: &'a Tangent,
+    /// The gravity vector handed to GTSAM.
+    gravity: Vector3<f64>,
+    earth: EarthHandling,
+}
 
-    // Epochs: the IMU stamp nearest each fix (one epoch per stamp), and the initial state.
-    let mut ep_idx: Vec<usize> = vec![0]; // index into reference (0 = initial state)
-    let mut ep_fix: Vec<Option<&GnssFix>> = vec![None];
-    let mut j = 0usize;
-    for f in gnss.iter().filter(|f| f.t > init.state.t) {
-        while j + 1 < incs.len() && (incs[j + 1].t - f.t).abs() <= (incs[j].t - f.t).abs() {
-            j += 1;
-        }
-        if j >= incs.len() || (incs[j].t - f.t).abs() > incs[j].dt {
-            continue;
-        }
-        let idx = j + 1;
-        if idx <= *ep_idx.last().unwrap_or(&0) {
-            continue;
-        }
-        ep_idx.push(idx);
-        ep_fix.push(Some(f));
-    }
-    if ep_idx.len() < 2 {
-        return Err(NavError::Input(
-            "fewer than one GNSS epoch after the initial time".into(),
-        ));
+impl GraphInput<'_> {
+    fn incs(&self) -> &[IncrementSample] {
+        &self.imu[self.start..]
     }
 
-    let lat_mean = gnss.iter().map(|f| f.lat).sum::<f64>() / gnss.len() as f64;
-    let h_mean = gnss.iter().map(|f| f.h).sum::<f64>() / gnss.len() as f64;
-    let (gravity, coriolis) = match cfg.earth {
-        EarthHandling::Compensated => (tan.gravity(&init.state.pos), Vector3::zeros()),
-        EarthHandling::Coriolis => (Vector3::new(0.0, 0.0, normal_gravity(lat_mean, h_mean)), tan.w_ie),
-    };
-    let meas = |k: usize| -> ImuMeasurement {
-        let s = &incs[k];
+    /// The increment before `incs()[k]` (the first one repeated where there is none).
+    fn previous(&self, k: usize) -> &IncrementSample {
+        let incs = self.incs();
+        if k > 0 {
+            &incs[k - 1]
+        } else if self.start > 0 {
+            &self.imu[self.start - 1]
+        } else {
+            &incs[0]
+        }
+    }
+
+    fn measurement(&self, k: usize) -> ImuMeasurement {
+        let s = &self.incs()[k];
         // GTSAM integrates each sample with the rotation at the start of its interval; the
         // rotation (½ Δθ × Δv), sculling and coning terms of the two-sample algorithm turn the
         // increments into the rates that make that exact to second order. Without them a turn
         // at 6 deg/s rectifies into ~5e-4 m/s² of accelerometer error (a yaw offset of a few
         // hundredths of a degree on ideal data).
-        let p = if k > 0 {
-            &incs[k - 1]
-        } else if start > 0 {
-            &imu[start - 1]
-        } else {
-            s
-        };
+        let p = self.previous(k);
         let dth = s.dtheta + p.dtheta.cross(&s.dtheta) / 12.0;
         let dv = s.dvel
             + s.dtheta.cross(&s.dvel) * 0.5
             + (p.dtheta.cross(&s.dvel) + p.dvel.cross(&s.dtheta)) / 12.0;
         let (mut w, mut f) = (dth / s.dt, dv / s.dt);
-        if cfg.earth == EarthHandling::Compensated {
+        if self.earth == EarthHandling::Compensated {
             // Reference state at the middle of the interval: the mean of its two ends.
-            let (a, b) = (&reference[k], &reference[k + 1]);
+            let tan = self.tan;
+            let (a, b) = (&self.reference[k], &self.reference[k + 1]);
             let (_, va, qa) = tan.state(&a.state());
             let (_, vb, qb) = tan.state(&b.state());
             let q = qa.slerp(&qb, 0.5);
@@ -218,24 +220,96 @@ pub fn run_smoother(
             let g = tan.gravity(&b.pos);
             let qi = q.inverse();
             w -= qi * tan.w_ie;
-            f += qi * (g - gravity - 2.0 * tan.w_ie.cross(&v));
+            f += qi * (g - self.gravity - 2.0 * tan.w_ie.cross(&v));
         }
         ImuMeasurement {
             dt: s.dt,
             accel: f,
             gyro: w,
         }
-    };
-    let mut epochs = Vec::with_capacity(ep_idx.len());
-    let mut guess = Vec::with_capacity(ep_idx.len());
+    }
+}
+
+/// Graph epochs: the initial state (index 0 into the reference), then the IMU stamp nearest
+/// each fix (one epoch per stamp), as indices into the reference (`k` is the state after
+/// increment `k - 1`).
+fn select_epochs<'f>(
+    incs: &[IncrementSample],
+    gnss: &'f [GnssFix],
+    t0: f64,
+) -> Vec<(usize, Option<&'f GnssFix>)> {
+    let mut epochs: Vec<(usize, Option<&GnssFix>)> = vec![(0, None)];
+    let mut j = 0usize;
+    for f in gnss.iter().filter(|f| f.t > t0) {
+        while j + 1 < incs.len() && (incs[j + 1].t - f.t).abs() <= (incs[j].t - f.t).abs() {
+            j += 1;
+        }
+        if j >= incs.len() || (incs[j].t - f.t).abs() > incs[j].dt {
+            continue;
+        }
+        let idx = j + 1;
+        if idx <= epochs.last().map_or(0, |e| e.0) {
+            continue;
+        }
+        epochs.push((idx, Some(f)));
+    }
+    epochs
+}
+
+/// `epochs` with states without a fix added wherever two are more than 1.5 `interval` apart
+/// (the gap cut into equal pieces of about `interval`), and from the last one to the last
+/// IMU sample. Equal pieces rather than a state every `interval`: fixes that are a sample
+/// more than `interval` apart must not each get a companion state one sample away.
+fn add_unaided_epochs<'f>(
+    epochs: &[(usize, Option<&'f GnssFix>)],
+    incs: &[IncrementSample],
+    t0: f64,
+    interval: f64,
+) -> Vec<(usize, Option<&'f GnssFix>)> {
+    let time = |idx: usize| if idx == 0 { t0 } else { incs[idx - 1].t };
+    let mut ends = epochs.to_vec();
+    if ends.last().is_some_and(|e| e.0 < incs.len()) {
+        ends.push((incs.len(), None));
+    }
+    let mut out = Vec::with_capacity(ends.len());
+    out.push(ends[0]);
+    for pair in ends.windows(2) {
+        let (a, b) = (pair[0].0, pair[1].0);
+        let (ta, tb) = (time(a), time(b));
+        let pieces = ((tb - ta) / interval).round().max(1.0) as usize;
+        for i in 1..pieces {
+            let target = ta + (tb - ta) * i as f64 / pieces as f64;
+            // The first state at or after the target time.
+            let idx = incs.partition_point(|s| s.t < target) + 1;
+            if idx > out.last().map_or(0, |e| e.0) && idx < b {
+                out.push((idx, None));
+            }
+        }
+        out.push(pair[1]);
+    }
+    out
+}
+
+/// The graph problem over `epochs` and the initial guess of each epoch from the reference;
+/// also the number of GNSS factors.
+fn build_problem(
+    input: &GraphInput,
+    epochs: &[(usize, Option<&GnssFix>)],
+    init: &InitialState,
+    cfg: &SmootherConfig,
+    coriolis: Vector3<f64>,
+) -> (GraphProblem, Vec<GraphState>, usize) {
+    let tan = input.tan;
+    let mut graph_epochs = Vec::with_capacity(epochs.len());
+    let mut guess = Vec::with_capacity(epochs.len());
     let mut gnss_factors = 0;
-    for (e, (&idx, fix)) in ep_idx.iter().zip(&ep_fix).enumerate() {
-        let rs = reference[idx];
+    for (e, &(idx, fix)) in epochs.iter().enumerate() {
+        let rs = input.reference[idx];
         let (p, v, q) = tan.state(&rs.state());
         let imu_rows = if e == 0 {
             Vec::new()
         } else {
-            (ep_idx[e - 1]..idx).map(meas).collect()
+            (epochs[e - 1].0..idx).map(|k| input.measurement(k)).collect()
         };
         let gnss_pos = fix.filter(|f| !in_outage(f.t, &cfg.outages)).map(|f| {
             // The fix moved to the epoch's IMU stamp with the reference velocity.
@@ -246,7 +320,7 @@ pub fn run_smoother(
             }
         });
         gnss_factors += usize::from(gnss_pos.is_some());
-        epochs.push(GraphEpoch {
+        graph_epochs.push(GraphEpoch {
             t: rs.t,
             imu: imu_rows,
             gnss: gnss_pos,
@@ -263,7 +337,7 @@ pub fn run_smoother(
     let m = &cfg.model;
     let (p0, v0, q0) = tan.state(&init.state);
     let problem = GraphProblem {
-        gravity,
+        gravity: input.gravity,
         omega_coriolis: coriolis,
         lever_arm: cfg.lever_arm,
         noise: ImuNoise {
@@ -288,17 +362,22 @@ pub fn run_smoother(
             gyro_bias: max3(&m.gyro.bias_init_std, 1e-8),
             accel_bias: max3(&m.accel.bias_init_std, 1e-7),
         },
-        epochs,
+        epochs: graph_epochs,
     };
-    let sol = backend.solve_from(&problem, cfg.mode, &guess)?;
+    (problem, guess, gnss_factors)
+}
 
-    let mut ep_states = Vec::with_capacity(sol.states.len());
-    for s in &sol.states {
-        ep_states.push(tan.nav_state(s.t, s)?);
-    }
-    // IMU-rate output: mechanize from each epoch, spread the mismatch at the next one.
+/// IMU-rate output: the mechanization from each solved epoch with its biases, the mismatch
+/// at the next epoch spread linearly over the interval.
+fn imu_rate_output(
+    input: &GraphInput,
+    ep_idx: &[usize],
+    ep_states: &[NavState],
+    sol: &GraphSolution,
+) -> Result<Vec<NavState>, NavError> {
+    let incs = input.incs();
     let mut samples = Vec::with_capacity(incs.len() + 1);
-    samples.push(NavSample::from_state(&ep_states[0], None));
+    samples.push(ep_states[0]);
     let n_ep = ep_states.len();
     for e in 0..n_ep {
         let end = if e + 1 < n_ep { ep_idx[e + 1] } else { incs.len() };
@@ -308,14 +387,10 @@ pub fn run_smoother(
             ..ImuErrors::default()
         };
         let i0 = ep_idx[e];
-        let mut mech = if i0 == 0 {
-            if start > 0 {
-                Mechanizer::with_previous_increment(ep_states[e], errs.compensate(&imu[start - 1]))
-            } else {
-                Mechanizer::new(ep_states[e])
-            }
+        let mut mech = if i0 == 0 && input.start == 0 {
+            Mechanizer::new(ep_states[e])
         } else {
-            Mechanizer::with_previous_increment(ep_states[e], errs.compensate(&incs[i0 - 1]))
+            Mechanizer::with_previous_increment(ep_states[e], errs.compensate(input.previous(i0)))
         };
         let mut seg = Vec::with_capacity(end - i0);
         for inc in &incs[i0..end] {
@@ -343,13 +418,229 @@ pub fn run_smoother(
                 s.att = quat_from_rotvec(&(dphi * a)) * s.att;
             }
         }
-        samples.extend(seg.iter().map(|s| NavSample::from_state(s, None)));
+        samples.extend(seg);
     }
+    Ok(samples)
+}
+
+/// Runs the smoother from `init` over the IMU increments after `init.state.t`.
+pub fn run_smoother(
+    imu: &[IncrementSample],
+    gnss: &[GnssFix],
+    init: &InitialState,
+    cfg: &SmootherConfig,
+    backend: &dyn FactorGraphBackend,
+) -> Result<SmootherOutput, NavError> {
+    // The forward EKF gives the initial guess of every epoch and the reference for the Earth
+    // compensation.
+    let mut ecfg = EkfConfig::new(cfg.model, cfg.lever_arm);
+    ecfg.outages = cfg.outages.clone();
+    let ekf = run_ekf(imu, gnss, init, &ecfg)?;
+    let start = imu.partition_point(|s| s.t <= init.state.t);
+    let tan = Tangent::new(&init.state.pos);
+
+    let epochs = select_epochs(&imu[start..], gnss, init.state.t);
+    if epochs.len() < 2 {
+        return Err(NavError::Input(
+            "fewer than one GNSS epoch after the initial time".into(),
+        ));
+    }
+    if !(cfg.epoch_interval_s.is_finite() && cfg.epoch_interval_s > 0.0) {
+        return Err(NavError::Input(format!(
+            "smoother epoch interval {} s is not positive",
+            cfg.epoch_interval_s
+        )));
+    }
+    let epochs = add_unaided_epochs(&epochs, &imu[start..], init.state.t, cfg.epoch_interval_s);
+
+    let lat_mean = gnss.iter().map(|f| f.lat).sum::<f64>() / gnss.len() as f64;
+    let h_mean = gnss.iter().map(|f| f.h).sum::<f64>() / gnss.len() as f64;
+    let (gravity, coriolis) = match cfg.earth {
+        EarthHandling::Compensated => (tan.gravity(&init.state.pos), Vector3::zeros()),
+        EarthHandling::Coriolis => (Vector3::new(0.0, 0.0, normal_gravity(lat_mean, h_mean)), tan.w_ie),
+    };
+    let input = GraphInput {
+        imu,
+        start,
+        reference: &ekf.samples,
+        tan: &tan,
+        gravity,
+        earth: cfg.earth,
+    };
+    let (problem, guess, gnss_factors) = build_problem(&input, &epochs, init, cfg, coriolis);
+    let sol = backend.solve_from(&problem, cfg.mode, &guess)?;
+    if sol.states.len() != epochs.len() || sol.covariances.len() != epochs.len() {
+        return Err(NavError::Numerical(format!(
+            "factor-graph backend returned {} states and {} covariances for {} epochs",
+            sol.states.len(),
+            sol.covariances.len(),
+            epochs.len()
+        )));
+    }
+
+    let mut ep_states = Vec::with_capacity(sol.states.len());
+    for s in &sol.states {
+        ep_states.push(tan.nav_state(s.t, s)?);
+    }
+    let ep_cov: Vec<Mat9> = ep_states
+        .iter()
+        .zip(&sol.covariances)
+        .map(|(s, c)| tan.ned_covariance(c, &s.pos))
+        .collect();
+    let ep_idx: Vec<usize> = epochs.iter().map(|e| e.0).collect();
+    let states = imu_rate_output(&input, &ep_idx, &ep_states, &sol)?;
     Ok(SmootherOutput {
-        samples,
-        epochs: ep_states.iter().map(|s| NavSample::from_state(s, None)).collect(),
+        samples: with_deviations(&states, &ep_states, &ep_cov),
+        epochs: ep_states
+            .iter()
+            .zip(&ep_cov)
+            .map(|(s, p)| NavSample::from_state(s, Some(SampleStd::from_covariance(p, &s.att))))
+            .collect(),
+        covariances: ep_states
+            .iter()
+            .map(|s| s.t)
+            .zip(ep_cov.iter().copied())
+            .collect(),
         biases: sol.states.iter().map(|s| (s.gyro_bias, s.accel_bias)).collect(),
         gnss_factors,
         graph_error: sol.error,
     })
+}
+
+/// The IMU-rate states with deviations: at an epoch its marginal; between two epochs (at most
+/// about 1.5 s apart, see [`add_unaided_epochs`]) the covariance interpolated linearly in time,
+/// as the RTS smoother does between its checkpoints, then turned into deviations at the
+/// sample's own attitude.
+fn with_deviations(states: &[NavState], ep_states: &[NavState], ep_cov: &[Mat9]) -> Vec<NavSample> {
+    // run_smoother has at least two epochs; the `min`s keep a single one from indexing past
+    // the end.
+    let mut e = 0;
+    states
+        .iter()
+        .map(|s| {
+            while e + 2 < ep_states.len() && ep_states[e + 1].t <= s.t {
+                e += 1;
+            }
+            let (t0, t1) = (ep_states[e].t, ep_states[(e + 1).min(ep_states.len() - 1)].t);
+            let a = if t1 > t0 {
+                ((s.t - t0) / (t1 - t0)).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let p = ep_cov[e] * (1.0 - a) + ep_cov[(e + 1).min(ep_cov.len() - 1)] * a;
+            NavSample::from_state(s, Some(SampleStd::from_covariance(&p, &s.att)))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fix_at(t: f64) -> GnssFix {
+        GnssFix {
+            t,
+            lat: 0.5,
+            lon: 0.2,
+            h: 10.0,
+            std_ned: Vector3::repeat(0.02),
+            status: vimu_io::GnssStatus::Fixed,
+            num_sats: 20,
+            vel_ned: None,
+            std_vel: None,
+        }
+    }
+
+    /// The hand-solved linear graph of [`crate::graph::tests`] through the whole path that
+    /// makes the solution's deviations: GTSAM's marginals, the backend's extraction and
+    /// conversion, the tangent-to-local-NED rotation, the deviations.
+    #[test]
+    fn solution_deviations_of_the_linear_graph_follow_its_hand_solved_covariance() {
+        use crate::graph::covariances_from_backend;
+        use crate::graph::tests::LinearGraph;
+        use vimu_core::Euler;
+        let g = LinearGraph::new();
+        let (batch, _, _) = g.gtsam();
+        let expected = g.covariance();
+        let covs = covariances_from_backend(&batch, &g.states).unwrap();
+        let origin = Geodetic::from_degrees(30.5, 114.3, 30.0);
+        let tan = Tangent::new(&origin);
+        let mut level = 0;
+        for (k, (s, c)) in g.states.iter().zip(&covs).enumerate() {
+            let st = tan.nav_state(s.t, s).unwrap();
+            let got = SampleStd::from_covariance(&tan.ned_covariance(c, &st.pos), &st.att);
+            // Local NED at the state from the tangent frame, built from the ECEF rotations.
+            let c_tn = (dcm_ecef_to_ned(origin.lat, origin.lon)
+                * dcm_ecef_to_ned(st.pos.lat, st.pos.lon).transpose())
+            .transpose();
+            let mut b = Mat9::zeros();
+            for i in 0..3 {
+                b.fixed_view_mut::<3, 3>(3 * i, 3 * i).copy_from(&c_tn);
+            }
+            let e = b * expected.fixed_view::<9, 9>(9 * k, 9 * k) * b.transpose();
+            let sd = |i: usize| e[(i, i)].sqrt();
+            let want_pos = Vector3::new(sd(0), sd(1), sd(2));
+            let want_vel = Vector3::new(sd(3), sd(4), sd(5));
+            for (got, want) in [(got.pos_ned, want_pos), (got.vel_ned, want_vel)] {
+                let rel = (got - want).component_div(&want).abs().max();
+                assert!(rel < 1e-9, "epoch {k}: {got} against {want}");
+            }
+            // Roll, pitch, yaw: the Euler angles the solution prints, differentiated
+            // numerically. The columns' convention is that Jacobian at zero pitch; the tangent
+            // frame tilts the local level by up to 5e-6 rad here, hence 1e-5.
+            if Euler::from_quat(&s.att).pitch.abs() > 1e-12 {
+                continue;
+            }
+            level += 1;
+            let euler = |q: &UnitQuaternion<f64>| {
+                let a = Euler::from_quat(q);
+                Vector3::new(a.roll, a.pitch, a.yaw)
+            };
+            let h = 1e-6;
+            let mut jac = Matrix3::zeros();
+            for i in 0..3 {
+                let d = Vector3::ith(i, h);
+                let diff = euler(&(quat_from_rotvec(&d) * st.att)) - euler(&(quat_from_rotvec(&-d) * st.att));
+                jac.set_column(i, &(diff.map(|x| x.sin().atan2(x.cos())) / (2.0 * h)));
+            }
+            let p_att: Matrix3<f64> = e.fixed_view::<3, 3>(6, 6).into_owned();
+            let want = (jac * p_att * jac.transpose()).diagonal().map(f64::sqrt);
+            let rel = (got.rpy - want).component_div(&want).abs().max();
+            assert!(rel < 1e-5, "epoch {k}: attitude {} against {want}", got.rpy);
+        }
+        assert_eq!(level, 3, "the attitude check must see the three level epochs");
+    }
+
+    #[test]
+    fn unaided_states_cut_long_gaps_and_reach_the_last_sample() {
+        let incs: Vec<IncrementSample> = (0..1050)
+            .map(|k| IncrementSample {
+                t: (k + 1) as f64 * 0.01,
+                dt: 0.01,
+                dtheta: Vector3::zeros(),
+                dvel: Vector3::zeros(),
+            })
+            .collect();
+        // Fixes at 1, 2, 3 s, a 4 s gap, then one 1.01 s later; the data run 2.49 s longer.
+        let fixes: Vec<GnssFix> = [1.0, 2.0, 3.0, 7.0, 8.01].iter().map(|&t| fix_at(t)).collect();
+        let chosen = select_epochs(&incs, &fixes, 0.0);
+        assert_eq!(chosen.len(), 6);
+        let epochs = add_unaided_epochs(&chosen, &incs, 0.0, 1.0);
+        let time = |idx: usize| if idx == 0 { 0.0 } else { incs[idx - 1].t };
+        let with_fix: Vec<f64> = epochs.iter().filter_map(|e| e.1.map(|f| f.t)).collect();
+        assert_eq!(
+            with_fix,
+            vec![1.0, 2.0, 3.0, 7.0, 8.01],
+            "every fix keeps its state"
+        );
+        assert_eq!(epochs.last().map(|e| e.0), Some(incs.len()));
+        for w in epochs.windows(2) {
+            let gap = time(w[1].0) - time(w[0].0);
+            assert!(w[1].0 > w[0].0 && gap <= 1.5 + 1e-9, "{:?} {:?}", w[0].0, w[1].0);
+        }
+        // The initial state, 3 states in the 4 s gap, none beside the fix 1.01 s after the
+        // previous one, one in the 2.49 s tail, and the last sample.
+        let unaided: Vec<usize> = epochs.iter().filter(|e| e.1.is_none()).map(|e| e.0).collect();
+        assert_eq!(unaided.len(), 1 + 3 + 1 + 1, "{unaided:?}");
+    }
 }
