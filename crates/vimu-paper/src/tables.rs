@@ -197,8 +197,13 @@ fn pct(x: f64) -> String {
 /// For each solver, the paper's layout: raw data under the low-cost model first (the
 /// baseline of every improvement), then every other run with that solver.
 pub fn table4_markdown(t: &Table4) -> String {
-    let mut solvers: Vec<&str> = t.keys().filter_map(|k| k.split('/').nth(1)).collect();
-    solvers.dedup();
+    // Each solver once, in the order its runs first appear (the keys alternate between solvers).
+    let mut solvers: Vec<&str> = Vec::new();
+    for s in t.keys().filter_map(|k| k.split('/').nth(1)) {
+        if !solvers.contains(&s) {
+            solvers.push(s);
+        }
+    }
     let mut out = String::new();
     for solver in solvers {
         let base = format!("lowcost/{solver}/lowcost");
@@ -337,6 +342,13 @@ mod tests {
         assert_eq!(table4_json(&t)["virtual/ekf/lowcost"]["rms"]["u"], json!(0.761));
         // No bound run: no gap-closed figure.
         assert!(gap_closed(&t).is_empty());
+        // Keys of two solvers alternate in sorted order; each solver's table appears once.
+        t.insert("lowcost/smoother/lowcost".into(), paper_stats(false));
+        t.insert("reference/ekf/reference".into(), paper_stats(true));
+        t.insert("reference/smoother/reference".into(), paper_stats(true));
+        let md = table4_markdown(&t);
+        assert_eq!(md.matches("**ekf**").count(), 1, "{md}");
+        assert_eq!(md.matches("**smoother**").count(), 1, "{md}");
     }
 
     #[test]
