@@ -42,12 +42,13 @@ def fail(msg):
     sys.exit(1)
 
 
-def config_text(vimu, geometry):
+def config_text(vimu, geometry, bias_offset=True):
     out = subprocess.run([vimu, "paper", "--print-config"], capture_output=True, text=True, check=True).stdout
     if "uncalibrated_lowcost = false" not in out or "[model.data]" not in out:
         fail("unexpected `vimu paper --print-config` layout")
     out = out.replace("uncalibrated_lowcost = false", "uncalibrated_lowcost = true")
-    return out.replace("[model.data]", f'[model.data]\ngeometry = "{geometry}"', 1)
+    extra = "" if bias_offset else "\nbias_offset = false"
+    return out.replace("[model.data]", f'[model.data]\ngeometry = "{geometry}"{extra}', 1)
 
 
 def run_paper(vimu, cfg_text, seed, run, reuse=None):
@@ -98,6 +99,11 @@ def main():
     p.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
     p.add_argument("--out", type=Path, default=ROOT / "runs" / "literal")
     p.add_argument("--bin", help="vimu binary (default: cargo build --release)")
+    p.add_argument(
+        "--no-bias-offset",
+        action="store_true",
+        help="also the literal target without the b0 augmentation (a third run per seed, `as_recorded_nob0`)",
+    )
     a = p.parse_args()
     vimu = a.bin
     if vimu is None:
@@ -111,6 +117,24 @@ def main():
         run_paper(vimu, config_text(vimu, "as_recorded"), seed, lit, reuse=base)
         t_base = json.loads((base / "table4.json").read_text())
         t_lit = json.loads((lit / "table4.json").read_text())
+        variants = {"lowcost": t_base, "as_recorded": t_lit}
+        if a.no_bias_offset:
+            nob0 = a.out / f"seed{seed}" / "as_recorded_nob0"
+            run_paper(vimu, config_text(vimu, "as_recorded", bias_offset=False), seed, nob0, reuse=base)
+            variants["as_recorded_nob0"] = json.loads((nob0 / "table4.json").read_text())
+        for name, t in variants.items():
+            ck = json.loads((a.out / f"seed{seed}" / name / "model" / "checkpoint.json").read_text())
+            for solver in ["ekf", "smoother"]:
+                rows.append(
+                    {
+                        "seed": seed,
+                        "model": name,
+                        "model_solver": solver,
+                        "sigma_b0": ck["sigma_b0"],
+                        "virtual_rms": rms(t, f"virtual/{solver}/reference"),
+                        "gap_closed_rms": t[f"gap_closed/{solver}/reference"]["rms"],
+                    }
+                )
         t3_base = json.loads((base / "table3.json").read_text())
         t3_lit = json.loads((lit / "table3.json").read_text())
         for solver in ["ekf", "smoother"]:
@@ -161,7 +185,7 @@ def main():
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
-        if "solver" not in r:
+        if "solver" not in r or "model" in r:
             continue
         md.append(
             f"| {r['seed']} | {r['solver']} | {'yes' if r['a_literal_target'] else 'no'} | "
@@ -174,6 +198,20 @@ def main():
         f"{f3(PAPER['virtual'][3:])} | {improvement(PAPER['raw'][:3], PAPER['virtual'][:3]):.1f}% | "
         f"{improvement(PAPER['raw'][3:], PAPER['virtual'][3:]):.1f}% |"
     )
+    md += ["", "Each model's virtual IMU under the high-grade model, its σ_b0 (rad/s, m/s²) and the gap it "
+           "closed toward the error-free low-cost IMU (RMS, position / attitude).", "",
+           "| seed | model | solver | σ_b0 gyro x/y/z | σ_b0 accel x/y/z | virtual E/N/U m | virtual yaw/pitch/roll deg | gap closed |",
+           "|---|---|---|---|---|---|---|---|"]
+    pct = lambda x: "n/a" if x is None else f"{100 * x:.0f}%"
+    for r in rows:
+        if "model" not in r:
+            continue
+        s0 = r["sigma_b0"]
+        md.append(
+            f"| {r['seed']} | {r['model']} | {r['model_solver']} | {' / '.join(f'{x:.4f}' for x in s0[:3])} | "
+            f"{' / '.join(f'{x:.4f}' for x in s0[3:])} | {f3(r['virtual_rms'][:3])} | {f3(r['virtual_rms'][3:])} | "
+            f"{pct(r['gap_closed_rms']['position'])} / {pct(r['gap_closed_rms']['attitude'])} |"
+        )
     md += ["", "Table III (RMSE, rad/s and m/s²): raw against the reference moved to the low-cost site "
            "(sensor only) and as recorded; virtual of each model in its own geometry.", "",
            "| seed | axis | raw, sensor only | raw, as recorded | virtual (lowcost geometry) | virtual (as recorded) |",
