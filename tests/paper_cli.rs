@@ -49,19 +49,25 @@ fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
 }
 
+/// `vimu paper --config CFG --out RUN`, which must succeed.
+fn paper(cfg: &Path, run: &Path) -> std::process::Output {
+    let out = vimu()
+        .args(["paper", "--config"])
+        .arg(cfg)
+        .arg("--out")
+        .arg(run)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    out
+}
+
 #[test]
 fn tiny_paper_run_writes_every_table_and_figure() {
     let run = std::env::temp_dir().join(format!("vimu-paper-e2e-{}", std::process::id()));
     let cfg = run.with_extension("toml");
     std::fs::write(&cfg, TINY).unwrap();
-    let out = vimu()
-        .args(["paper", "--config"])
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&run)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = paper(&cfg, &run);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         stdout.contains("| Item |") && stdout.contains("| Statistics |"),
@@ -182,14 +188,7 @@ fn paper_literal_switches_run_every_stage() {
         .replace("solvers = [\"ekf\", \"smoother\"]", "solvers = [\"ekf\"]")
         .replace("scale = 0.005\n", "scale = 0.005\ntest_scale = 0.01\n");
     std::fs::write(&cfg, text).unwrap();
-    let out = vimu()
-        .args(["paper", "--config"])
-        .arg(&cfg)
-        .arg("--out")
-        .arg(&run)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    paper(&cfg, &run);
     let ck = json(&run.join("model").join("checkpoint.json"));
     assert_eq!(ck["config"]["data"]["geometry"], "as_recorded");
     // Table III compares the virtual IMU with the reference as recorded.
