@@ -131,6 +131,37 @@ fn nav_writes_solution_metrics_and_outages_and_eval_writes_table_iv() {
             && table.contains("| CEP95 |")
     );
     assert!(ev.join("cdf_horizontal.svg").is_file());
+    // Same span: no note.
+    let tj: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ev.join("table.json")).unwrap()).unwrap();
+    assert!(tj.get("note").is_none(), "{tj}");
+    // A solution cut to its first half is scored over fewer epochs, and the table says so.
+    let (_, first) = sols[0].split_once('=').unwrap();
+    let text = std::fs::read_to_string(first).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let half = dir.join("half.csv");
+    std::fs::write(&half, lines[..lines.len() / 2].join("\n") + "\n").unwrap();
+    let half_arg = format!("half={}", half.display());
+    let ev2 = dir.join("eval2");
+    let o = vimu(&[
+        "eval",
+        "nav",
+        "--truth",
+        s,
+        "--solution",
+        &sols[1],
+        "--solution",
+        &half_arg,
+        "--out",
+        ev2.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = std::fs::read_to_string(ev2.join("table.md")).unwrap();
+    assert!(
+        table.contains("Note: the solutions cover different spans") && table.contains("half "),
+        "{table}"
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("different spans"));
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -219,8 +219,11 @@ pub fn run_eval(a: EvalArgs) -> Result<()> {
         let sol = read_solution(&PathBuf::from(path)).with_context(|| format!("reading {path}"))?;
         sols.push((name.to_string(), sol));
     }
-    let table = eval_solutions(&truth, &sols, a.from, &a.out)?;
+    let (table, note) = eval_solutions(&truth, &sols, a.from, &a.out)?;
     println!("{}", table.markdown());
+    if let Some(note) = note {
+        eprintln!("{note}");
+    }
     println!("wrote {}", a.out.display());
     Ok(())
 }

@@ -634,28 +634,58 @@ pub fn write_error_plots(out: &Path, series: &[(String, ErrorSeries)], t0: f64) 
     )
 }
 
+/// A note when the solutions were scored over different truth epochs (their statistics then do
+/// not compare like for like), naming each one's span; `None` when all share one span.
+pub fn span_note(named: &[(String, ErrorSeries)]) -> Option<String> {
+    let span = |e: &ErrorSeries| (e.t.first().copied(), e.t.last().copied(), e.t.len());
+    let first = span(&named.first()?.1);
+    if named.iter().all(|(_, e)| span(e) == first) {
+        return None;
+    }
+    let spans: Vec<String> = named
+        .iter()
+        .map(|(n, e)| match span(e) {
+            (Some(a), Some(b), k) => format!("{n} {a:.3}-{b:.3} s ({k} epochs)"),
+            _ => format!("{n} no epochs"),
+        })
+        .collect();
+    Some(format!(
+        "Note: the solutions cover different spans of the truth, so their statistics are not over the same epochs: {}.",
+        spans.join("; ")
+    ))
+}
+
 /// `vimu eval nav`: several solutions against one truth (a `truth.csv`, a sequence's truth, or
-/// a reference solution), the first the baseline. Writes `table.md`, `table.json` and plots.
+/// a reference solution), the first the baseline. Writes `table.md`, `table.json` and plots;
+/// where the solutions span different truth epochs, both and the return value carry a note
+/// ([`span_note`]).
 pub fn eval_solutions(
     truth: &[TruthSample],
     solutions: &[(String, Vec<NavSample>)],
     from_t: f64,
     out: &Path,
-) -> Result<Table, NavError> {
+) -> Result<(Table, Option<String>), NavError> {
     let (table, series) = compare(solutions, truth, from_t)?;
     std::fs::create_dir_all(out).map_err(|e| NavError::Io {
         path: out.to_path_buf(),
         what: e.to_string(),
     })?;
-    write(&out.join("table.md"), &table.markdown())?;
-    write(&out.join("table.json"), &format!("{:#}\n", table.to_json()))?;
     let named: Vec<(String, ErrorSeries)> = table.names.iter().cloned().zip(series).collect();
+    let mut md = table.markdown();
+    let mut json = table.to_json();
+    let note = span_note(&named);
+    if let Some(n) = &note {
+        md.push_str(&format!("\n{n}\n"));
+        json["note"] = serde_json::Value::String(n.clone());
+    }
+    write(&out.join("table.md"), &md)?;
+    write(&out.join("table.json"), &format!("{json:#}\n"))?;
     let t0 = named
         .iter()
         .filter_map(|(_, e)| e.t.first())
         .fold(f64::INFINITY, |a, b| a.min(*b));
     write_error_plots(out, &named, t0)?;
-    Ok(table)
+    Ok((table, note))
 }
 
 /// Truth for `eval nav`: a sequence folder's truth, or a file in the truth or solution layout.
