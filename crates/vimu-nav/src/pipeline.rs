@@ -200,12 +200,37 @@ fn default_min_speed() -> f64 {
     3.0
 }
 
+/// A mounting written as one rotation or as a chain of them.
+fn one_or_chain<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<[f64; 3]>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Mounting {
+        One([f64; 3]),
+        Chain(Vec<[f64; 3]>),
+    }
+    match Mounting::deserialize(d) {
+        Ok(Mounting::One(r)) => Ok(vec![r]),
+        Ok(Mounting::Chain(c)) => Ok(c),
+        Err(_) => Err(serde::de::Error::custom(
+            "mounting_rpy_deg: give one [roll, pitch, yaw] in degrees or a chain [[r, p, y], ...]",
+        )),
+    }
+}
+
+/// The 1-based line of a TOML error's position in `text` (0 when it has none).
+fn toml_line(text: &str, e: &toml::de::Error) -> usize {
+    e.span()
+        .map_or(0, |r| text[..r.start.min(text.len())].matches('\n').count() + 1)
+}
+
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ImuConfig {
     /// `rtklib_car_csv` (t_gpst_s, acc, gyro) or `vimu` (a sequence IMU file).
     pub format: String,
-    /// Roll-pitch-yaw rotations from the vehicle frame to the IMU axes, in order, deg.
+    /// Roll-pitch-yaw rotations from the vehicle frame to the IMU axes, in order, deg: one
+    /// `[r, p, y]` (as in a sequence's `meta.toml`) or a chain `[[r, p, y], ...]`.
+    #[serde(deserialize_with = "one_or_chain")]
     pub mounting_rpy_deg: Vec<[f64; 3]>,
     /// IMU relative to the vehicle reference point, vehicle body frame, m.
     #[serde(default)]
@@ -253,8 +278,8 @@ impl RecordingConfig {
         })?;
         toml::from_str(&text).map_err(|e| NavError::Parse {
             path: path.to_path_buf(),
-            line: 0,
-            what: e.to_string(),
+            line: toml_line(&text, &e),
+            what: e.message().to_string(),
         })
     }
 }
@@ -700,5 +725,36 @@ pub fn load_truth(path: &Path) -> Result<Vec<TruthSample>, NavError> {
     match vimu_io::read_truth(path) {
         Ok(t) => Ok(t),
         Err(_) => Ok(as_truth(&crate::solution::read_solution(path)?)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const CONFIG: &str = "[imu]\nformat = \"vimu\"\nmounting_rpy_deg = MOUNT\nrate_hz = 100.0\n[gnss]\nformat = \"vimu\"\nantenna_lever_arm_m = [0.0, 0.0, 0.0]\n";
+
+    fn load(name: &str, mount: &str) -> Result<RecordingConfig, NavError> {
+        let p = std::env::temp_dir().join(format!("vimu-reccfg-{}-{name}.toml", std::process::id()));
+        std::fs::write(&p, CONFIG.replace("MOUNT", mount)).unwrap();
+        let r = RecordingConfig::load(&p);
+        std::fs::remove_file(&p).ok();
+        r
+    }
+
+    #[test]
+    fn a_mounting_is_one_rotation_or_a_chain_and_errors_give_the_real_line() {
+        let one = load("one", "[0.0, -6.79, 5.35]").unwrap();
+        let chain = load("chain", "[[0.0, -6.79, 5.35]]").unwrap();
+        assert_eq!(one, chain);
+        assert_eq!(one.imu.mounting_rpy_deg, vec![[0.0, -6.79, 5.35]]);
+        let two = load("two", "[[180.0, 0.0, 180.0], [0.0, -6.79, 5.35]]").unwrap();
+        assert_eq!(two.imu.mounting_rpy_deg.len(), 2);
+        // The mounting is on line 3 of the file.
+        let err = load("bad", "[1.0, 2.0]").unwrap_err().to_string();
+        assert!(
+            err.contains(".toml:3: ") && err.contains("mounting_rpy_deg"),
+            "{err}"
+        );
     }
 }
