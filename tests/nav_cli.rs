@@ -107,6 +107,12 @@ fn nav_writes_solution_metrics_and_outages_and_eval_writes_table_iv() {
             "start_s,end_s,horizontal_error_m"
         );
         assert_eq!(outages.lines().count(), 3, "{outages}");
+        // Times on the sequence's scale: the run starts at 0.01 s, the first outage is the
+        // last 10 s of its first 25 s, the same for both IMUs.
+        assert!(
+            outages.lines().nth(1).unwrap().starts_with("15.010,25.010,"),
+            "{outages}"
+        );
         sols.push(format!("{imu}={}", out.join("solution.csv").display()));
     }
     let ev = dir.join("eval");

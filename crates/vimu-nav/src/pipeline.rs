@@ -538,7 +538,8 @@ pub fn write_outputs(
     if !r.outages.is_empty() {
         let mut csv = String::from("start_s,end_s,horizontal_error_m\n");
         for (a, b, e) in &r.outage_errors {
-            csv.push_str(&format!("{:.3},{:.3},{:.4}\n", a - t0, b - t0, e));
+            // On the sequence's time scale, so runs of different IMUs line up.
+            csv.push_str(&format!("{a:.3},{b:.3},{e:.4}\n"));
         }
         write(&out.join("outages.csv"), &csv)?;
     }
