@@ -2,7 +2,7 @@
 # Each installs the pinned native dependencies into .deps/ first (quick when done).
 CARGO ?= cargo
 
-.PHONY: setup demo test
+.PHONY: setup demo test gpu
 setup:
 	@bash scripts/setup.sh
 
@@ -13,3 +13,9 @@ test: setup
 	$(CARGO) fmt --all --check
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
 	$(CARGO) test --workspace
+
+# The training/generation binary for a GPU node (README, "On a GPU machine"): its own
+# workspace in gpu/, against libtorch 2.11 (.deps/gpu). Not part of demo or test.
+gpu:
+	@bash scripts/setup-gpu.sh
+	cd gpu && $(CARGO) build --release --locked

@@ -27,9 +27,9 @@ enum Command {
     /// Simulate sequences (MuJoCo car or multirotor, paired IMUs, GNSS, truth) from a scenario or a suite.
     Simulate(cmd::simulate::Args),
     /// Train the diffusion model (or a baseline) on paired sequences.
-    Train(cmd::train::Args),
+    Train(vimu_ml::train::Args),
     /// Write the virtual IMU of a sequence with a trained model.
-    Generate(cmd::generate::Args),
+    Generate(vimu_ml::generate::Args),
     /// Evaluate virtual IMU data (`eval imu`) or navigation (`eval nav`).
     Eval(cmd::eval::Args),
     /// GNSS/INS navigation (EKF, RTS, GTSAM smoother) of a sequence or a recording.
@@ -44,6 +44,7 @@ enum Command {
 }
 
 fn main() -> Result<()> {
+    vimu_core::exit_quietly_on_closed_pipe();
     dispatch(Cli::parse().command)
 }
 
@@ -58,8 +59,8 @@ fn dispatch(command: Command) -> Result<()> {
         Command::Convert(a) => cmd::convert::run(a),
         Command::Demo(a) => cmd::demo::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
-        Command::Train(a) => cmd::train::run(a),
-        Command::Generate(a) => cmd::generate::run(a),
+        Command::Train(a) => vimu_ml::train::run(a),
+        Command::Generate(a) => vimu_ml::generate::run(a),
         Command::Eval(a) => cmd::eval::run(a),
         Command::Nav(a) => cmd::nav::run(a),
         Command::Paper(a) => cmd::paper::run(a),

@@ -3,12 +3,10 @@ pub mod convert;
 pub mod demo;
 pub mod eval;
 pub mod experiment;
-pub mod generate;
 pub mod nav;
 pub mod paper;
 pub mod simulate;
 pub mod survey;
-pub mod train;
 
 use std::path::{Path, PathBuf};
 

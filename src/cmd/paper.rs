@@ -24,6 +24,10 @@ pub struct Args {
     /// Print the resolved configuration and stop.
     #[arg(long)]
     print_config: bool,
+    /// Print the training configuration the train stage would use (`vimu train --config`'s
+    /// format: the `[model]` tables) and stop.
+    #[arg(long, conflicts_with = "print_config")]
+    print_model_config: bool,
     /// Run folder.
     #[arg(long, default_value = "runs/paper")]
     out: PathBuf,
@@ -253,6 +257,10 @@ pub fn run(a: Args) -> Result<()> {
     }
     if a.print_config {
         print!("{}", cfg.to_toml());
+        return Ok(());
+    }
+    if a.print_model_config {
+        print!("{}", toml::to_string_pretty(&cfg.model)?);
         return Ok(());
     }
     let run = a.out.as_path();

@@ -72,3 +72,18 @@ pub use traj::{
     Trajectory, TrajectoryError, TrajectoryPoint, Turntable, ideal_increments, integrate_rates,
     uniform_times,
 };
+
+/// Lets a closed standard output (`vimu ... | head`) end the program quietly, as it ends C
+/// tools, instead of Rust's default of ignoring SIGPIPE and panicking in the next `println!`.
+/// Call first thing in `main`.
+pub fn exit_quietly_on_closed_pipe() {
+    unsafe extern "C" {
+        fn signal(signum: i32, handler: usize) -> usize;
+    }
+    const SIGPIPE: i32 = 13;
+    const SIG_DFL: usize = 0;
+    // SAFETY: restoring the default disposition of one signal before any thread starts.
+    unsafe {
+        signal(SIGPIPE, SIG_DFL);
+    }
+}

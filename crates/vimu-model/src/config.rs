@@ -545,16 +545,25 @@ impl Config {
 }
 
 /// `cpu`, `cuda` (an error where no CUDA device is usable) or `auto` (CUDA where available).
+/// `cuda` and `auto` first load libtorch's CUDA backend ([`crate::cuda::load`]).
 pub fn parse_device(s: &str) -> Result<tch::Device> {
     match s {
         "cpu" => Ok(tch::Device::Cpu),
-        "auto" => Ok(tch::Device::cuda_if_available()),
+        "auto" => {
+            let _ = crate::cuda::load();
+            Ok(tch::Device::cuda_if_available())
+        }
         "cuda" => {
+            crate::cuda::load().map_err(|why| {
+                ModelError::Config(format!(
+                    "--device cuda: libtorch's CUDA backend is not usable: {why} (see README, On a GPU machine)"
+                ))
+            })?;
             if tch::Cuda::is_available() {
                 Ok(tch::Device::Cuda(0))
             } else {
                 Err(ModelError::Config(
-                    "--device cuda: no CUDA device is usable by this libtorch (see README, On a GPU machine)"
+                    "--device cuda: libtorch's CUDA backend loaded but sees no CUDA device (driver, or CUDA_VISIBLE_DEVICES)"
                         .into(),
                 ))
             }

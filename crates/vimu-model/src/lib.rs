@@ -14,6 +14,7 @@
 //! * [`slow`]: the sequence-level slow-error model (block means over minutes of context).
 //! * [`eval`]: RMSE table, window and Allan plots.
 //! * [`conv_probe`]: the native-stack smoke check used by `vimu demo`.
+//! * [`cuda`]: loads libtorch's CUDA backend at run time (GPU nodes).
 //!
 //! See `docs/model.md`.
 
@@ -24,6 +25,7 @@
 pub mod checkpoint;
 pub mod config;
 pub mod conv_probe;
+pub mod cuda;
 pub mod data;
 pub mod error;
 pub mod eval;

@@ -1,0 +1,3 @@
+fn main() {
+    vimu_build::link(&[vimu_build::Native::Torch]);
+}
