@@ -6,7 +6,7 @@ use anyhow::{Context, Result, bail};
 use vimu_io::convert::{
     ImuFormat, carries_temperature, read_any_full, resample, resample_temperature, write_any_with,
 };
-use vimu_io::formats::{AccelUnit, AngleUnit, ColumnMap, HeaderMode, TextImuSpec, TimeInput};
+use vimu_io::formats::{AccelUnit, AngleUnit, ColumnMap, HeaderMode, TextImuOptions, TextImuSpec, TimeInput};
 use vimu_io::sequence::ImuKind;
 use vimu_io::text::Delimiter;
 use vimu_io::{Strictness, ValidationConfig};
@@ -92,20 +92,19 @@ fn format(name: &str, spec: Option<TextImuSpec>, imr: (Option<f64>, Option<f64>)
 
 pub fn run(a: Args) -> Result<()> {
     let in_spec = match (&a.columns, a.from.as_str()) {
-        (Some(c), "text") => {
-            let mut s = TextImuSpec::new(
-                ColumnMap::parse(c)
-                    .map_err(anyhow::Error::msg)
-                    .context("--columns")?,
-            );
-            s.gyro_unit = a.gyro_unit;
-            s.accel_unit = a.accel_unit;
-            s.time = a.time;
-            s.time_unit_s = a.time_unit_s;
-            s.delimiter = a.delimiter;
-            s.header = a.header;
-            Some(s)
-        }
+        (Some(c), "text") => Some(
+            TextImuOptions {
+                columns: c.clone(),
+                gyro_unit: a.gyro_unit,
+                accel_unit: a.accel_unit,
+                time: a.time,
+                time_unit_s: a.time_unit_s,
+                delimiter: a.delimiter,
+                header: a.header,
+            }
+            .spec()
+            .context("--columns")?,
+        ),
         (Some(_), _) => bail!("--columns goes with --from text"),
         (None, _) => None,
     };

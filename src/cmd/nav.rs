@@ -18,8 +18,8 @@ pub struct Args {
     sequence: Option<PathBuf>,
     /// With --sequence: lowcost, reference, ideal, ideal-lowcost, virtual, or an IMU file standing in for the
     /// low-cost IMU. With --config: the IMU file.
-    #[arg(long)]
-    imu: String,
+    #[arg(long, required_unless_present = "print_config")]
+    imu: Option<String>,
     /// With --sequence: tell the filter the mounting and lever arm of this IMU of the sequence
     /// (lowcost, reference, ideal, ideal-lowcost) instead of the processed IMU's own. For a
     /// role, a user who never calibrated the IMU's geometry (the truth start is the IMU's true
@@ -30,9 +30,17 @@ pub struct Args {
     /// GNSS file of a recording (with --config).
     #[arg(long, requires = "config")]
     gnss: Option<PathBuf>,
-    /// TOML file with the recording's formats, mounting, lever arms and time offset.
+    /// TOML file with the recording's formats, mounting, lever arms and time offset
+    /// (`--print-config` shows every key).
     #[arg(long)]
     config: Option<PathBuf>,
+    /// A reference solution of the recording (with --config; its format in the `[truth]`
+    /// table): the run is scored against it and `--init truth` starts from it.
+    #[arg(long, requires = "config")]
+    truth: Option<PathBuf>,
+    /// Print an annotated configuration with every key, its unit and default, and stop.
+    #[arg(long, exclusive = true)]
+    print_config: bool,
     /// ins, ekf, ekf-rts (forward-backward) or smoother (GTSAM).
     #[arg(long, default_value = "ekf")]
     solver: String,
@@ -40,8 +48,8 @@ pub struct Args {
     /// profile file, or `config` (the noise in --config). Default: lowcost, or the config's.
     #[arg(long)]
     error_model: Option<String>,
-    #[arg(long)]
-    out: PathBuf,
+    #[arg(long, required_unless_present = "print_config")]
+    out: Option<PathBuf>,
     /// Withhold GNSS for --outage-length s at the end of every --outage-every s.
     #[arg(long, requires = "outage_length")]
     outage_every: Option<f64>,
@@ -81,15 +89,22 @@ fn role(name: &str) -> Option<ImuRole> {
 }
 
 pub fn run(a: Args) -> Result<()> {
+    if a.print_config {
+        print!("{}", vimu_nav::recording::SCHEMA);
+        return Ok(());
+    }
+    let (Some(imu), Some(out)) = (a.imu.clone(), a.out.clone()) else {
+        bail!("--imu and --out are required");
+    };
     let input = InputConfig {
         max_imu_gap_s: a.max_imu_gap,
         default_gnss_std_m: a.default_gnss_std,
     };
     let scn = match (&a.sequence, &a.config) {
         (Some(dir), None) => {
-            let choice = match role(&a.imu) {
+            let choice = match role(&imu) {
                 Some(r) => ImuChoice::Role(r),
-                None => ImuChoice::File(PathBuf::from(&a.imu)),
+                None => ImuChoice::File(PathBuf::from(&imu)),
             };
             let told = match a.geometry.as_deref() {
                 None => None,
@@ -103,8 +118,8 @@ pub fn run(a: Args) -> Result<()> {
         (None, Some(cfg)) => {
             let gnss = a.gnss.as_ref().context("--config needs --gnss FILE")?;
             let rc = RecordingConfig::load(cfg)?;
-            scenario_from_files(&PathBuf::from(&a.imu), gnss, &rc, &input)
-                .with_context(|| format!("loading {} and {}", a.imu, gnss.display()))?
+            scenario_from_files(&PathBuf::from(&imu), gnss, a.truth.as_deref(), &rc, &input)
+                .with_context(|| format!("loading {imu} and {}", gnss.display()))?
         }
         _ => bail!("give either --sequence DIR or --config FILE (with --imu FILE --gnss FILE)"),
     };
@@ -165,7 +180,7 @@ pub fn run(a: Args) -> Result<()> {
         ("outage", format!("{:?}", spec.outage)),
         ("version", env!("CARGO_PKG_VERSION").to_string()),
     ];
-    write_outputs(&a.out, &scn, &r, &manifest)?;
+    write_outputs(&out, &scn, &r, &manifest)?;
     println!(
         "{} solution samples, {} GNSS updates, {:.1} s",
         r.solution.len(),
@@ -188,16 +203,20 @@ pub fn run(a: Args) -> Result<()> {
             e[e.len() - 1]
         );
     }
-    println!("wrote {}", a.out.display());
+    println!("wrote {}", out.display());
     Ok(())
 }
 
 /// `vimu eval nav`.
 #[derive(clap::Args)]
 pub struct EvalArgs {
-    /// Truth: a sequence folder, a truth.csv, or a solution.csv used as reference.
+    /// Truth: a sequence folder, a truth.csv, or a solution.csv used as reference; with
+    /// --config, a file in the format of its `[truth]` table.
     #[arg(long)]
     truth: PathBuf,
+    /// A `vimu nav --config` file whose `[truth]` table says the truth file's format.
+    #[arg(long)]
+    config: Option<PathBuf>,
     /// NAME=solution.csv, repeated; the first is the baseline of the improvements.
     #[arg(long = "solution", required = true)]
     solutions: Vec<String>,
@@ -210,7 +229,11 @@ pub struct EvalArgs {
 }
 
 pub fn run_eval(a: EvalArgs) -> Result<()> {
-    let truth = load_truth(&a.truth).with_context(|| format!("reading truth {}", a.truth.display()))?;
+    let truth = match &a.config {
+        Some(c) => vimu_nav::recording::read_truth_as(&a.truth, &RecordingConfig::load(c)?.truth),
+        None => load_truth(&a.truth),
+    }
+    .with_context(|| format!("reading truth {}", a.truth.display()))?;
     let mut sols = Vec::new();
     for s in &a.solutions {
         let (name, path) = s

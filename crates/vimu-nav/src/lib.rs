@@ -20,6 +20,7 @@ pub mod input;
 pub mod metrics;
 pub mod pipeline;
 pub mod plot;
+pub mod recording;
 pub mod sim;
 pub mod smoother;
 pub mod solution;

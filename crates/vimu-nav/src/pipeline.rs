@@ -11,17 +11,16 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use nalgebra::Vector3;
-use serde::Deserialize;
 use vimu_allan::SensorProfile;
 use vimu_core::{Euler, IncrementSample, NavState};
-use vimu_io::formats::{TextImuSpec, read_rtklib_pos, read_text_imu};
-use vimu_io::{GnssFix, ImuRole, Sequence, TruthSample, ValidationConfig};
+use vimu_io::{GnssFix, ImuRole, Sequence, TruthSample};
 
 use crate::input::{
     InitialState, InputConfig, align_moving, mounting_dcm, outage_windows, prepare, to_vehicle_frame,
 };
 use crate::metrics::{ErrorSeries, Stats, Table, as_truth, compare, outage_errors, shift_point};
 use crate::plot::{Series, cdf_points, line_chart};
+pub use crate::recording::{RecordingConfig, scenario_from_files};
 use crate::smoother::{EarthHandling, SmootherConfig, run_smoother};
 use crate::solution::{NavSample, write_solution};
 use crate::{EkfConfig, ImuStochastic, NavError, PyGtsam, SolveMode, run_ekf, run_ins};
@@ -183,191 +182,6 @@ pub fn scenario_from_sequence_as(
     })
 }
 
-/// A recording's configuration (`vimu nav --config`): formats, mounting, lever arms, time
-/// offset, and optionally the noise its author states.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RecordingConfig {
-    pub imu: ImuConfig,
-    pub gnss: GnssConfig,
-    #[serde(default)]
-    pub noise: Option<NoiseConfig>,
-    #[serde(default = "default_min_speed")]
-    pub align_min_speed_m_s: f64,
-}
-
-fn default_min_speed() -> f64 {
-    3.0
-}
-
-/// A mounting written as one rotation or as a chain of them.
-fn one_or_chain<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<[f64; 3]>, D::Error> {
-    #[derive(Deserialize)]
-    #[serde(untagged)]
-    enum Mounting {
-        One([f64; 3]),
-        Chain(Vec<[f64; 3]>),
-    }
-    match Mounting::deserialize(d) {
-        Ok(Mounting::One(r)) => Ok(vec![r]),
-        Ok(Mounting::Chain(c)) => Ok(c),
-        Err(_) => Err(serde::de::Error::custom(
-            "mounting_rpy_deg: give one [roll, pitch, yaw] in degrees or a chain [[r, p, y], ...]",
-        )),
-    }
-}
-
-/// The 1-based line of a TOML error's position in `text` (0 when it has none).
-fn toml_line(text: &str, e: &toml::de::Error) -> usize {
-    e.span()
-        .map_or(0, |r| text[..r.start.min(text.len())].matches('\n').count() + 1)
-}
-
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ImuConfig {
-    /// `rtklib_car_csv` (t_gpst_s, acc, gyro) or `vimu` (a sequence IMU file).
-    pub format: String,
-    /// Roll-pitch-yaw rotations from the vehicle frame to the IMU axes, in order, deg: one
-    /// `[r, p, y]` (as in a sequence's `meta.toml`) or a chain `[[r, p, y], ...]`.
-    #[serde(deserialize_with = "one_or_chain")]
-    pub mounting_rpy_deg: Vec<[f64; 3]>,
-    /// IMU relative to the vehicle reference point, vehicle body frame, m.
-    #[serde(default)]
-    pub lever_arm_m: [f64; 3],
-    /// Added to the IMU stamps, s.
-    #[serde(default)]
-    pub time_offset_s: f64,
-    /// Nominal rate (for the first sample's interval), Hz.
-    pub rate_hz: f64,
-}
-
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GnssConfig {
-    /// `rtklib_pos` or `vimu` (a sequence gnss.csv).
-    pub format: String,
-    /// Antenna relative to the vehicle reference point, vehicle body frame, m.
-    pub antenna_lever_arm_m: [f64; 3],
-    /// Keep only fixes of RTKLIB quality Q at most this (1 fixed, 2 float, 5 single).
-    #[serde(default = "default_q")]
-    pub max_rtklib_q: u32,
-}
-
-fn default_q() -> u32 {
-    2
-}
-
-/// Noise of a recording when no sensor profile is given.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct NoiseConfig {
-    pub gyro_deg_s_sqrt_hz: f64,
-    pub accel_ug_sqrt_hz: f64,
-    pub gyro_bias_deg_h: f64,
-    pub accel_bias_mg: f64,
-    pub bias_corr_time_s: f64,
-    pub scale_factor_ppm: f64,
-}
-
-impl RecordingConfig {
-    pub fn load(path: &Path) -> Result<Self, NavError> {
-        let text = std::fs::read_to_string(path).map_err(|e| NavError::Io {
-            path: path.to_path_buf(),
-            what: e.to_string(),
-        })?;
-        toml::from_str(&text).map_err(|e| NavError::Parse {
-            path: path.to_path_buf(),
-            line: toml_line(&text, &e),
-            what: e.message().to_string(),
-        })
-    }
-}
-
-/// A recording that is not a sequence folder: IMU and GNSS files plus a configuration.
-pub fn scenario_from_files(
-    imu_path: &Path,
-    gnss_path: &Path,
-    cfg: &RecordingConfig,
-    input: &InputConfig,
-) -> Result<Scenario, NavError> {
-    let series = match cfg.imu.format.as_str() {
-        "rtklib_car_csv" => {
-            read_text_imu(
-                imu_path,
-                &TextImuSpec::rtklib_car_csv(),
-                &ValidationConfig::strict(),
-            )
-            .map_err(io)?
-            .0
-        }
-        "vimu" => vimu_io::read_imu(imu_path).map_err(io)?,
-        f => {
-            return Err(NavError::Input(format!(
-                "IMU format {f:?}: use rtklib_car_csv or vimu"
-            )));
-        }
-    };
-    let incs = series
-        .to_increments(1.0 / cfg.imu.rate_hz)
-        .map_err(|e| NavError::Input(format!("{}: {e}", imu_path.display())))?;
-    let imu = to_vehicle_frame(
-        &incs,
-        &mounting_dcm(&cfg.imu.mounting_rpy_deg),
-        cfg.imu.time_offset_s,
-    );
-    let mut gnss = match cfg.gnss.format.as_str() {
-        "rtklib_pos" => {
-            read_rtklib_pos(gnss_path, &ValidationConfig::strict())
-                .map_err(io)?
-                .0
-        }
-        "vimu" => vimu_io::read_gnss(gnss_path).map_err(io)?,
-        f => {
-            return Err(NavError::Input(format!(
-                "GNSS format {f:?}: use rtklib_pos or vimu"
-            )));
-        }
-    };
-    let n0 = gnss.len();
-    let qmax = cfg.gnss.max_rtklib_q;
-    // RTKLIB's Q: 1 fixed ... 6 PPP; a status the file does not give is kept.
-    let q_of = |st: vimu_io::GnssStatus| (1..=6).find(|&q| vimu_io::GnssStatus::from_rtklib_q(q) == Some(st));
-    gnss.retain(|f| f.status == vimu_io::GnssStatus::Unknown || q_of(f.status).is_some_and(|q| q <= qmax));
-    let mut p = prepare(imu, gnss, input)?;
-    if p.gnss.len() < n0 {
-        p.repairs.insert(
-            0,
-            format!(
-                "{} GNSS fixes above quality Q = {qmax} left out",
-                n0 - p.gnss.len()
-            ),
-        );
-    }
-    let imu_lever = Vector3::from(cfg.imu.lever_arm_m);
-    let model = cfg.noise.as_ref().map(|n| {
-        ImuStochastic::simple(
-            n.gyro_deg_s_sqrt_hz.to_radians(),
-            n.accel_ug_sqrt_hz * 1e-6 * vimu_io::validate::G0,
-            (n.gyro_bias_deg_h / 3600.0).to_radians(),
-            n.accel_bias_mg * 1e-3 * vimu_io::validate::G0,
-            n.bias_corr_time_s,
-            n.scale_factor_ppm * 1e-6,
-        )
-    });
-    Ok(Scenario {
-        imu: p.imu,
-        gnss: p.gnss,
-        lever_arm: Vector3::from(cfg.gnss.antenna_lever_arm_m) - imu_lever,
-        output_point: -imu_lever,
-        truth: None,
-        true_geometry: None,
-        repairs: p.repairs,
-        model,
-        align_min_speed: cfg.align_min_speed_m_s,
-    })
-}
-
 /// A sensor profile by name (`lowcost` = `hguide-i300`, `reference` = `novatel-isa-100c`, any
 /// stem of `scenarios/profiles/`) or by path.
 pub fn load_profile(name: &str) -> Result<SensorProfile, NavError> {
@@ -422,10 +236,9 @@ pub struct RunResult {
 }
 
 fn truth_initial(s: &Scenario) -> Result<InitialState, NavError> {
-    let truth = s
-        .truth
-        .as_ref()
-        .ok_or_else(|| NavError::Input("--init truth needs a sequence with truth".into()))?;
+    let truth = s.truth.as_ref().ok_or_else(|| {
+        NavError::Input("--init truth needs truth: a sequence with truth.csv, or --truth FILE".into())
+    })?;
     let t0 = s.imu[0].t;
     let tr = truth
         .iter()
@@ -726,36 +539,5 @@ pub fn load_truth(path: &Path) -> Result<Vec<TruthSample>, NavError> {
     match vimu_io::read_truth(path) {
         Ok(t) => Ok(t),
         Err(_) => Ok(as_truth(&crate::solution::read_solution(path)?)),
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    const CONFIG: &str = "[imu]\nformat = \"vimu\"\nmounting_rpy_deg = MOUNT\nrate_hz = 100.0\n[gnss]\nformat = \"vimu\"\nantenna_lever_arm_m = [0.0, 0.0, 0.0]\n";
-
-    fn load(name: &str, mount: &str) -> Result<RecordingConfig, NavError> {
-        let p = std::env::temp_dir().join(format!("vimu-reccfg-{}-{name}.toml", std::process::id()));
-        std::fs::write(&p, CONFIG.replace("MOUNT", mount)).unwrap();
-        let r = RecordingConfig::load(&p);
-        std::fs::remove_file(&p).ok();
-        r
-    }
-
-    #[test]
-    fn a_mounting_is_one_rotation_or_a_chain_and_errors_give_the_real_line() {
-        let one = load("one", "[0.0, -6.79, 5.35]").unwrap();
-        let chain = load("chain", "[[0.0, -6.79, 5.35]]").unwrap();
-        assert_eq!(one, chain);
-        assert_eq!(one.imu.mounting_rpy_deg, vec![[0.0, -6.79, 5.35]]);
-        let two = load("two", "[[180.0, 0.0, 180.0], [0.0, -6.79, 5.35]]").unwrap();
-        assert_eq!(two.imu.mounting_rpy_deg.len(), 2);
-        // The mounting is on line 3 of the file.
-        let err = load("bad", "[1.0, 2.0]").unwrap_err().to_string();
-        assert!(
-            err.contains(".toml:3: ") && err.contains("mounting_rpy_deg"),
-            "{err}"
-        );
     }
 }

@@ -537,6 +537,51 @@ from_str_names!(HeaderMode, "header mode", "auto" => HeaderMode::Auto, "present"
 from_str_names!(Delimiter, "delimiter", "comma" | "," => Delimiter::Comma, "whitespace" | "space" => Delimiter::Whitespace, "semicolon" | ";" => Delimiter::Semicolon, "tab" => Delimiter::Tab, "auto" => Delimiter::Auto);
 from_str_names!(ImuKind, "IMU kind", "rates" => ImuKind::Rates, "increments" => ImuKind::Increments);
 
+/// A text IMU layout as a configuration file writes it (`vimu nav --config`'s `[imu.text]`):
+/// the names `vimu convert --from text` takes on its command line, with the same defaults.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TextImuOptions {
+    /// Column map, e.g. `t,dtheta_x,dtheta_y,dtheta_z,dvel_x,dvel_y,dvel_z`.
+    pub columns: String,
+    #[serde(default, deserialize_with = "super::table::by_name")]
+    pub gyro_unit: AngleUnit,
+    #[serde(default, deserialize_with = "super::table::by_name")]
+    pub accel_unit: AccelUnit,
+    #[serde(default, deserialize_with = "super::table::by_name")]
+    pub time: TimeInput,
+    #[serde(default = "unit_s")]
+    pub time_unit_s: f64,
+    #[serde(default = "auto_delimiter", deserialize_with = "super::table::by_name")]
+    pub delimiter: Delimiter,
+    #[serde(default, deserialize_with = "super::table::by_name")]
+    pub header: HeaderMode,
+}
+
+fn unit_s() -> f64 {
+    1.0
+}
+
+fn auto_delimiter() -> Delimiter {
+    Delimiter::Auto
+}
+
+impl TextImuOptions {
+    pub fn spec(&self) -> Result<TextImuSpec> {
+        let mut s = TextImuSpec::new(
+            ColumnMap::parse(&self.columns).map_err(|e| Error::Options(format!("columns: {e}")))?,
+        );
+        s.gyro_unit = self.gyro_unit;
+        s.accel_unit = self.accel_unit;
+        s.time = self.time;
+        s.time_unit_s = self.time_unit_s;
+        s.delimiter = self.delimiter;
+        s.header = self.header;
+        s.check()?;
+        Ok(s)
+    }
+}
+
 impl TextImuSpec {
     /// The default output map for a kind: `t,gyro_*,acc_*` or `t,dt,dtheta_*,dvel_*`.
     pub fn si(kind: ImuKind) -> Self {

@@ -5,10 +5,11 @@ pub mod kfgins;
 pub mod npy;
 pub mod rtklib;
 pub mod smartpnt;
+pub mod table;
 
 pub use generic::{
-    AccelUnit, AngleUnit, Column, ColumnMap, HeaderMode, TextImuSpec, TimeInput, read_text_imu,
-    read_text_imu_full, write_text_imu, write_text_imu_with,
+    AccelUnit, AngleUnit, Column, ColumnMap, HeaderMode, TextImuOptions, TextImuSpec, TimeInput,
+    read_text_imu, read_text_imu_full, write_text_imu, write_text_imu_with,
 };
 pub use kfgins::{
     read_kfgins_gnss, read_kfgins_imu, read_kfgins_truth, write_kfgins_gnss, write_kfgins_imu,
@@ -20,3 +21,4 @@ pub use smartpnt::{
     ImrHeader, SmartPntRover, read_ie_truth, read_imr, read_smartpnt_readme, write_ie_truth, write_imr,
     write_smartpnt_readme,
 };
+pub use table::{TextTableSpec, read_text_gnss, read_text_truth};

@@ -1,0 +1,451 @@
+//! A recording that is not a sequence folder (`vimu nav --config`): IMU, GNSS and optionally a
+//! reference solution in any format vimu-io reads, with one configuration file for the
+//! formats, the geometry and the noise. `vimu nav --print-config` prints the schema
+//! ([`SCHEMA`]); docs/nav.md explains it.
+
+use std::path::Path;
+
+use nalgebra::Vector3;
+use serde::Deserialize;
+use vimu_io::convert::{ImuFormat, read_any};
+use vimu_io::formats::{
+    TextImuOptions, TextImuSpec, TextTableSpec, read_ie_truth, read_kfgins_gnss, read_kfgins_truth,
+    read_rtklib_pos, read_text_gnss, read_text_truth,
+};
+use vimu_io::{GnssFix, TruthSample, ValidationConfig};
+
+use crate::input::{InputConfig, mounting_dcm, prepare, to_vehicle_frame};
+use crate::pipeline::Scenario;
+use crate::{ImuStochastic, NavError};
+
+/// An annotated configuration with every key (`vimu nav --print-config`); it parses as it is.
+pub const SCHEMA: &str = include_str!("recording_schema.toml");
+
+/// A recording's configuration: formats, mounting, lever arms, time offset, the reference
+/// solution's format and point, and optionally the noise its author states.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecordingConfig {
+    pub imu: ImuConfig,
+    pub gnss: GnssConfig,
+    #[serde(default)]
+    pub truth: TruthConfig,
+    #[serde(default)]
+    pub noise: Option<NoiseConfig>,
+    #[serde(default = "default_min_speed")]
+    pub align_min_speed_m_s: f64,
+}
+
+fn default_min_speed() -> f64 {
+    3.0
+}
+
+/// The named mountings of a level IMU on a forward-right-down vehicle frame.
+pub const MOUNTING_PRESETS: [(&str, [f64; 3]); 3] = [
+    ("forward-right-down", [0.0, 0.0, 0.0]),
+    ("right-forward-up", [180.0, 0.0, 90.0]),
+    ("forward-left-up", [180.0, 0.0, 0.0]),
+];
+
+/// A mounting written as one rotation, a preset name, or a chain of either.
+fn one_or_chain<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<[f64; 3]>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Step {
+        Angles([f64; 3]),
+        Preset(String),
+    }
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Mounting {
+        One(Step),
+        Chain(Vec<Step>),
+    }
+    let names = || MOUNTING_PRESETS.map(|p| p.0).join(", ");
+    let step = |s: Step| match s {
+        Step::Angles(a) => Ok(a),
+        Step::Preset(n) => MOUNTING_PRESETS
+            .iter()
+            .find(|p| p.0 == n)
+            .map(|p| p.1)
+            .ok_or_else(|| serde::de::Error::custom(format!("mounting {n:?}: the presets are {}", names()))),
+    };
+    match Mounting::deserialize(d) {
+        Ok(Mounting::One(s)) => Ok(vec![step(s)?]),
+        Ok(Mounting::Chain(c)) => c.into_iter().map(step).collect(),
+        Err(_) => Err(serde::de::Error::custom(format!(
+            "mounting_rpy_deg: give one [roll, pitch, yaw] in degrees, a preset ({}), or a chain of them",
+            names()
+        ))),
+    }
+}
+
+/// The 1-based line of a TOML error's position in `text` (0 when it has none).
+fn toml_line(text: &str, e: &toml::de::Error) -> usize {
+    e.span()
+        .map_or(0, |r| text[..r.start.min(text.len())].matches('\n').count() + 1)
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImuConfig {
+    /// vimu, text, kf-gins, imr, npy (as `vimu convert --from`) or rtklib_car_csv.
+    pub format: String,
+    /// The column map and units of `format = "text"`.
+    #[serde(default)]
+    pub text: Option<TextImuOptions>,
+    /// The IMU's attitude in the vehicle frame, deg: roll-pitch-yaw (ZYX) angles that turn the
+    /// vehicle axes onto the IMU axes (so `C(r, p, y)` takes IMU-axis vectors into the vehicle
+    /// frame); one `[r, p, y]` (as in a sequence's `meta.toml`), a preset name
+    /// ([`MOUNTING_PRESETS`]) or a chain of them, applied to IMU vectors in order.
+    #[serde(deserialize_with = "one_or_chain")]
+    pub mounting_rpy_deg: Vec<[f64; 3]>,
+    /// IMU relative to the vehicle reference point, vehicle body frame, m.
+    #[serde(default)]
+    pub lever_arm_m: [f64; 3],
+    /// Added to the IMU stamps, s.
+    #[serde(default)]
+    pub time_offset_s: f64,
+    /// Nominal rate (for the first sample's interval), Hz.
+    pub rate_hz: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GnssConfig {
+    /// rtklib_pos, vimu (a sequence gnss.csv), kf-gins or text.
+    pub format: String,
+    /// The column map of `format = "text"`.
+    #[serde(default)]
+    pub text: Option<TextTableSpec>,
+    /// Antenna relative to the vehicle reference point, vehicle body frame, m.
+    pub antenna_lever_arm_m: [f64; 3],
+    /// Keep only fixes of RTKLIB quality Q at most this (1 fixed, 2 float, 5 single).
+    #[serde(default = "default_q")]
+    pub max_rtklib_q: u32,
+}
+
+fn default_q() -> u32 {
+    2
+}
+
+/// The reference solution given with `--truth FILE`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TruthConfig {
+    /// vimu (a sequence truth.csv), solution (a vimu solution.csv), kf-gins, ie (Inertial
+    /// Explorer export) or text.
+    #[serde(default = "default_truth_format")]
+    pub format: String,
+    #[serde(default)]
+    pub text: Option<TextTableSpec>,
+    /// The point the solution describes relative to the vehicle reference point, vehicle
+    /// body frame, m; its attitude is that of the vehicle frame.
+    #[serde(default)]
+    pub lever_arm_m: [f64; 3],
+}
+
+impl Default for TruthConfig {
+    fn default() -> Self {
+        TruthConfig {
+            format: default_truth_format(),
+            text: None,
+            lever_arm_m: [0.0; 3],
+        }
+    }
+}
+
+fn default_truth_format() -> String {
+    "vimu".into()
+}
+
+/// Noise of a recording when no sensor profile is given.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseConfig {
+    pub gyro_deg_s_sqrt_hz: f64,
+    pub accel_ug_sqrt_hz: f64,
+    pub gyro_bias_deg_h: f64,
+    pub accel_bias_mg: f64,
+    pub bias_corr_time_s: f64,
+    pub scale_factor_ppm: f64,
+}
+
+impl RecordingConfig {
+    pub fn load(path: &Path) -> Result<Self, NavError> {
+        let text = std::fs::read_to_string(path).map_err(|e| NavError::Io {
+            path: path.to_path_buf(),
+            what: e.to_string(),
+        })?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses `text`; errors name `path` and the line.
+    pub fn parse(text: &str, path: &Path) -> Result<Self, NavError> {
+        toml::from_str(text).map_err(|e| NavError::Parse {
+            path: path.to_path_buf(),
+            line: toml_line(text, &e),
+            what: e.message().to_string(),
+        })
+    }
+}
+
+fn io(e: vimu_io::Error) -> NavError {
+    NavError::Input(e.to_string())
+}
+
+fn needs_text<T: Clone>(table: &str, text: &Option<T>) -> Result<T, NavError> {
+    text.clone().ok_or_else(|| {
+        NavError::Input(format!(
+            "format \"text\" needs a [{table}.text] table (columns, units)"
+        ))
+    })
+}
+
+fn no_text<T>(table: &str, format: &str, text: &Option<T>) -> Result<(), NavError> {
+    match text {
+        Some(_) => Err(NavError::Input(format!(
+            "[{table}.text] goes with format \"text\", not {format:?}"
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// The IMU file format of an `[imu]` table.
+pub fn imu_format(c: &ImuConfig) -> Result<ImuFormat, NavError> {
+    if c.format == "text" {
+        let spec = needs_text("imu", &c.text)?.spec().map_err(io)?;
+        return Ok(ImuFormat::Text(spec));
+    }
+    no_text("imu", &c.format, &c.text)?;
+    if c.format == "rtklib_car_csv" {
+        return Ok(ImuFormat::Text(TextImuSpec::rtklib_car_csv()));
+    }
+    ImuFormat::by_name(&c.format, None).map_err(|_| {
+        NavError::Input(format!(
+            "IMU format {:?}: one of {}, rtklib_car_csv",
+            c.format,
+            ImuFormat::NAMES.join(", ")
+        ))
+    })
+}
+
+/// GNSS fixes in the format of a `[gnss]` table.
+pub fn read_gnss_as(path: &Path, c: &GnssConfig) -> Result<Vec<GnssFix>, NavError> {
+    let strict = ValidationConfig::strict();
+    if c.format != "text" {
+        no_text("gnss", &c.format, &c.text)?;
+    }
+    let fixes = match c.format.as_str() {
+        "rtklib_pos" => read_rtklib_pos(path, &strict).map_err(io)?.0,
+        "vimu" => vimu_io::read_gnss(path).map_err(io)?,
+        "kf-gins" => read_kfgins_gnss(path, &strict).map_err(io)?.0,
+        "text" => {
+            read_text_gnss(path, &needs_text("gnss", &c.text)?, &strict)
+                .map_err(io)?
+                .0
+        }
+        f => {
+            return Err(NavError::Input(format!(
+                "GNSS format {f:?}: one of rtklib_pos, vimu, kf-gins, text"
+            )));
+        }
+    };
+    Ok(fixes)
+}
+
+/// A reference solution in the format of a `[truth]` table.
+pub fn read_truth_as(path: &Path, c: &TruthConfig) -> Result<Vec<TruthSample>, NavError> {
+    let strict = ValidationConfig::strict();
+    if c.format != "text" {
+        no_text("truth", &c.format, &c.text)?;
+    }
+    Ok(match c.format.as_str() {
+        "vimu" => vimu_io::read_truth(path).map_err(io)?,
+        "solution" => crate::metrics::as_truth(&crate::solution::read_solution(path)?),
+        "kf-gins" => read_kfgins_truth(path, &strict).map_err(io)?.0,
+        "ie" => read_ie_truth(path, &strict).map_err(io)?.0,
+        "text" => {
+            read_text_truth(path, &needs_text("truth", &c.text)?, &strict)
+                .map_err(io)?
+                .0
+        }
+        f => {
+            return Err(NavError::Input(format!(
+                "truth format {f:?}: one of vimu, solution, kf-gins, ie, text"
+            )));
+        }
+    })
+}
+
+/// A recording as a scenario: IMU and GNSS files, optionally a reference solution (`truth`)
+/// that the run is scored against and can start from.
+pub fn scenario_from_files(
+    imu_path: &Path,
+    gnss_path: &Path,
+    truth_path: Option<&Path>,
+    cfg: &RecordingConfig,
+    input: &InputConfig,
+) -> Result<Scenario, NavError> {
+    let series = read_any(imu_path, &imu_format(&cfg.imu)?, &ValidationConfig::strict())
+        .map_err(io)?
+        .0;
+    let incs = series
+        .to_increments(1.0 / cfg.imu.rate_hz)
+        .map_err(|e| NavError::Input(format!("{}: {e}", imu_path.display())))?;
+    let imu = to_vehicle_frame(
+        &incs,
+        &mounting_dcm(&cfg.imu.mounting_rpy_deg),
+        cfg.imu.time_offset_s,
+    );
+    let mut gnss = read_gnss_as(gnss_path, &cfg.gnss)?;
+    let n0 = gnss.len();
+    let qmax = cfg.gnss.max_rtklib_q;
+    // RTKLIB's Q: 1 fixed ... 6 PPP; a status the file does not give is kept.
+    let q_of = |st: vimu_io::GnssStatus| (1..=6).find(|&q| vimu_io::GnssStatus::from_rtklib_q(q) == Some(st));
+    gnss.retain(|f| f.status == vimu_io::GnssStatus::Unknown || q_of(f.status).is_some_and(|q| q <= qmax));
+    let mut p = prepare(imu, gnss, input)?;
+    if p.gnss.len() < n0 {
+        p.repairs.insert(
+            0,
+            format!(
+                "{} GNSS fixes above quality Q = {qmax} left out",
+                n0 - p.gnss.len()
+            ),
+        );
+    }
+    let truth = match truth_path {
+        Some(t) => Some(read_truth_as(t, &cfg.truth)?),
+        None => None,
+    };
+    let imu_lever = Vector3::from(cfg.imu.lever_arm_m);
+    let point = if truth.is_some() {
+        Vector3::from(cfg.truth.lever_arm_m)
+    } else {
+        Vector3::zeros()
+    };
+    let model = cfg.noise.as_ref().map(|n| {
+        ImuStochastic::simple(
+            n.gyro_deg_s_sqrt_hz.to_radians(),
+            n.accel_ug_sqrt_hz * 1e-6 * vimu_io::validate::G0,
+            (n.gyro_bias_deg_h / 3600.0).to_radians(),
+            n.accel_bias_mg * 1e-3 * vimu_io::validate::G0,
+            n.bias_corr_time_s,
+            n.scale_factor_ppm * 1e-6,
+        )
+    });
+    Ok(Scenario {
+        imu: p.imu,
+        gnss: p.gnss,
+        lever_arm: Vector3::from(cfg.gnss.antenna_lever_arm_m) - imu_lever,
+        output_point: point - imu_lever,
+        truth,
+        true_geometry: None,
+        repairs: p.repairs,
+        model,
+        align_min_speed: cfg.align_min_speed_m_s,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const CONFIG: &str = "[imu]\nformat = \"vimu\"\nmounting_rpy_deg = MOUNT\nrate_hz = 100.0\n[gnss]\nformat = \"vimu\"\nantenna_lever_arm_m = [0.0, 0.0, 0.0]\n";
+
+    fn load(mount: &str) -> Result<RecordingConfig, NavError> {
+        RecordingConfig::parse(&CONFIG.replace("MOUNT", mount), Path::new("rec.toml"))
+    }
+
+    #[test]
+    fn a_mounting_is_one_rotation_or_a_chain_and_errors_give_the_real_line() {
+        let one = load("[0.0, -6.79, 5.35]").unwrap();
+        let chain = load("[[0.0, -6.79, 5.35]]").unwrap();
+        assert_eq!(one, chain);
+        assert_eq!(one.imu.mounting_rpy_deg, vec![[0.0, -6.79, 5.35]]);
+        let two = load("[[180.0, 0.0, 180.0], [0.0, -6.79, 5.35]]").unwrap();
+        assert_eq!(two.imu.mounting_rpy_deg.len(), 2);
+        let preset = load("[\"right-forward-up\", [0.0, 1.0, 0.0]]").unwrap();
+        assert_eq!(
+            preset.imu.mounting_rpy_deg,
+            vec![[180.0, 0.0, 90.0], [0.0, 1.0, 0.0]]
+        );
+        let e = load("\"right-forward-down\"").unwrap_err().to_string();
+        assert!(
+            e.contains("right-forward-up") && e.contains("rec.toml:3: "),
+            "{e}"
+        );
+        // The mounting is on line 3 of the file.
+        let err = load("[1.0, 2.0]").unwrap_err().to_string();
+        assert!(
+            err.contains("rec.toml:3: ") && err.contains("mounting_rpy_deg"),
+            "{err}"
+        );
+    }
+
+    /// The presets turn what a level IMU of that convention measures into the vehicle's
+    /// forward-right-down axes: specific force at rest (up in the IMU), a right turn.
+    #[test]
+    fn each_mounting_preset_maps_its_axes_onto_forward_right_down() {
+        let up_and_yaw_right = |preset: &str| match preset {
+            "forward-right-down" => (Vector3::new(0.0, 0.0, -9.8), Vector3::new(0.0, 0.0, 0.1)),
+            "right-forward-up" => (Vector3::new(0.0, 0.0, 9.8), Vector3::new(0.0, 0.0, -0.1)),
+            _ => (Vector3::new(0.0, 0.0, 9.8), Vector3::new(0.0, 0.0, -0.1)),
+        };
+        for (name, rpy) in MOUNTING_PRESETS {
+            let c = mounting_dcm(&[rpy]);
+            let (f, w) = up_and_yaw_right(name);
+            assert!((c * f - Vector3::new(0.0, 0.0, -9.8)).norm() < 1e-12, "{name}");
+            assert!((c * w - Vector3::new(0.0, 0.0, 0.1)).norm() < 1e-12, "{name}");
+        }
+        // Forward is x of forward-* and y of right-forward-up.
+        let rfu = mounting_dcm(&[MOUNTING_PRESETS[1].1]);
+        assert!((rfu * Vector3::new(0.0, 1.0, 0.0) - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-12);
+        let flu = mounting_dcm(&[MOUNTING_PRESETS[2].1]);
+        assert!((flu * Vector3::new(0.0, 1.0, 0.0) - Vector3::new(0.0, -1.0, 0.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn the_printed_schema_parses_and_names_every_format() {
+        let c = RecordingConfig::parse(SCHEMA, Path::new("schema.toml")).unwrap();
+        assert_eq!(c.imu.format, "text");
+        assert!(imu_format(&c.imu).is_ok());
+        assert_eq!(c.truth.format, "text");
+        for f in ImuFormat::NAMES {
+            assert!(SCHEMA.contains(f), "the schema does not name IMU format {f}");
+        }
+        for f in ["rtklib_pos", "kf-gins", "solution", "ie", "yaw_ccw_east", "vu"] {
+            assert!(SCHEMA.contains(f), "the schema does not name {f}");
+        }
+    }
+
+    #[test]
+    fn wrong_formats_and_keys_get_errors_that_name_them() {
+        let bad = CONFIG
+            .replace("MOUNT", "[0.0, 0.0, 0.0]")
+            .replace("format = \"vimu\"\nmount", "format = \"csvx\"\nmount");
+        let c = RecordingConfig::parse(&bad, Path::new("r.toml")).unwrap();
+        let e = imu_format(&c.imu).unwrap_err().to_string();
+        assert!(
+            e.contains("\"csvx\"") && e.contains("kf-gins") && e.contains("rtklib_car_csv"),
+            "{e}"
+        );
+        let text = CONFIG
+            .replace("MOUNT", "[0.0, 0.0, 0.0]")
+            .replace("format = \"vimu\"\nmount", "format = \"text\"\nmount");
+        let c = RecordingConfig::parse(&text, Path::new("r.toml")).unwrap();
+        let e = imu_format(&c.imu).unwrap_err().to_string();
+        assert!(e.contains("[imu.text]"), "{e}");
+        let typo = format!(
+            "{}[truth]\nformat = \"text\"\n[truth.text]\ncolumns = \"t,lat\"\nangle_units = \"deg\"\n",
+            CONFIG.replace("MOUNT", "[0.0, 0.0, 0.0]")
+        );
+        let e = RecordingConfig::parse(&typo, Path::new("r.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("r.toml:12: ") && e.contains("angle_units") && e.contains("angle_unit"),
+            "{e}"
+        );
+    }
+}
