@@ -9,6 +9,7 @@ use vimu_nav::pipeline::{
     ImuChoice, InitMode, RecordingConfig, RunSpec, Solver, eval_solutions, load_profile, load_truth,
     scenario_from_files, scenario_from_sequence_as, write_outputs,
 };
+use vimu_nav::recording::HeadingOffsetSetting;
 use vimu_nav::{EarthHandling, ImuStochastic, InputConfig, SolveMode, read_solution};
 
 #[derive(clap::Args)]
@@ -100,6 +101,7 @@ pub fn run(a: Args) -> Result<()> {
         max_imu_gap_s: a.max_imu_gap,
         default_gnss_std_m: a.default_gnss_std,
     };
+    let mut heading_note = None;
     let scn = match (&a.sequence, &a.config) {
         (Some(dir), None) => {
             let choice = match role(&imu) {
@@ -118,8 +120,20 @@ pub fn run(a: Args) -> Result<()> {
         (None, Some(cfg)) => {
             let gnss = a.gnss.as_ref().context("--config needs --gnss FILE")?;
             let rc = RecordingConfig::load(cfg)?;
-            scenario_from_files(&PathBuf::from(&imu), gnss, a.truth.as_deref(), &rc, &input)
-                .with_context(|| format!("loading {imu} and {}", gnss.display()))?
+            let scn = scenario_from_files(&PathBuf::from(&imu), gnss, a.truth.as_deref(), &rc, &input)
+                .with_context(|| format!("loading {imu} and {}", gnss.display()))?;
+            match rc.imu.heading_offset_deg {
+                HeadingOffsetSetting::Given(d) => {
+                    heading_note = (d != 0.0).then(|| format!("given {d} deg"));
+                    scn
+                }
+                HeadingOffsetSetting::Estimate => {
+                    let (scn, note) = estimate_heading(scn, &a)?;
+                    eprintln!("heading offset: {note}");
+                    heading_note = Some(note);
+                    scn
+                }
+            }
         }
         _ => bail!("give either --sequence DIR or --config FILE (with --imu FILE --gnss FILE)"),
     };
@@ -177,6 +191,7 @@ pub fn run(a: Args) -> Result<()> {
         ("error_model", model_name.clone()),
         ("init", format!("{init:?}")),
         ("geometry", a.geometry.clone().unwrap_or_else(|| "own".into())),
+        ("heading_offset", heading_note.unwrap_or_else(|| "none".into())),
         ("outage", format!("{:?}", spec.outage)),
         ("version", env!("CARGO_PKG_VERSION").to_string()),
     ];
@@ -205,6 +220,39 @@ pub fn run(a: Args) -> Result<()> {
     }
     println!("wrote {}", out.display());
     Ok(())
+}
+
+/// The first pass of `heading_offset_deg = "estimate"`: an EKF from a moving start over all
+/// fixes, whose straight driving gives the yaw the mounting misses; the scenario turned by it.
+fn estimate_heading(
+    scn: vimu_nav::pipeline::Scenario,
+    a: &Args,
+) -> Result<(vimu_nav::pipeline::Scenario, String)> {
+    let model = match (a.error_model.as_deref(), scn.model) {
+        (None | Some("config"), Some(m)) => m,
+        (Some(name), _) if name != "config" => ImuStochastic::from_profile(&load_profile(name)?),
+        _ => ImuStochastic::from_profile(&load_profile("lowcost")?),
+    };
+    let first = RunSpec {
+        solver: Solver::Ekf,
+        model,
+        init: InitMode::Gnss,
+        outage: None,
+        use_gnss_velocity: a.gnss_velocity,
+        smoother_mode: SolveMode::Batch,
+        earth: EarthHandling::Compensated,
+    };
+    let r = vimu_nav::pipeline::run(&scn, &first)?;
+    let h = vimu_nav::heading::heading_offset(&r.solution, 5.0, 3f64.to_radians()).context(
+        "heading_offset_deg = \"estimate\": fewer than 100 samples of straight driving above 5 m/s",
+    )?;
+    let note = format!(
+        "estimated {:.2} deg (median absolute deviation {:.2} deg, {} samples of straight driving above 5 m/s)",
+        h.offset.to_degrees(),
+        h.spread.to_degrees(),
+        h.samples
+    );
+    Ok((vimu_nav::heading::rotate_yaw(&scn, h.offset), note))
 }
 
 /// `vimu eval nav`.

@@ -16,6 +16,7 @@
 
 pub mod ekf;
 pub mod graph;
+pub mod heading;
 pub mod input;
 pub mod metrics;
 pub mod pipeline;

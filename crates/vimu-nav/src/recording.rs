@@ -108,6 +108,42 @@ pub struct ImuConfig {
     pub time_offset_s: f64,
     /// Nominal rate (for the first sample's interval), Hz.
     pub rate_hz: f64,
+    /// How far the IMU's forward axis (after the mounting) points right of the direction of
+    /// travel, deg, or `"estimate"` (from the side slip of a first EKF pass over straight
+    /// driving, [`crate::heading`]). Default 0.
+    #[serde(default)]
+    pub heading_offset_deg: HeadingOffsetSetting,
+}
+
+/// `heading_offset_deg`: a number of degrees or `"estimate"`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum HeadingOffsetSetting {
+    Given(f64),
+    Estimate,
+}
+
+impl Default for HeadingOffsetSetting {
+    fn default() -> Self {
+        HeadingOffsetSetting::Given(0.0)
+    }
+}
+
+impl<'de> Deserialize<'de> for HeadingOffsetSetting {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            Deg(f64),
+            Word(String),
+        }
+        match Raw::deserialize(d) {
+            Ok(Raw::Deg(x)) if x.is_finite() => Ok(HeadingOffsetSetting::Given(x)),
+            Ok(Raw::Word(w)) if w == "estimate" => Ok(HeadingOffsetSetting::Estimate),
+            _ => Err(serde::de::Error::custom(
+                "heading_offset_deg: a number of degrees or \"estimate\"",
+            )),
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -293,11 +329,13 @@ pub fn scenario_from_files(
     let incs = series
         .to_increments(1.0 / cfg.imu.rate_hz)
         .map_err(|e| NavError::Input(format!("{}: {e}", imu_path.display())))?;
-    let imu = to_vehicle_frame(
-        &incs,
-        &mounting_dcm(&cfg.imu.mounting_rpy_deg),
-        cfg.imu.time_offset_s,
-    );
+    let mut chain = cfg.imu.mounting_rpy_deg.clone();
+    if let HeadingOffsetSetting::Given(d) = cfg.imu.heading_offset_deg
+        && d != 0.0
+    {
+        chain.push([0.0, 0.0, d]);
+    }
+    let imu = to_vehicle_frame(&incs, &mounting_dcm(&chain), cfg.imu.time_offset_s);
     let mut gnss = read_gnss_as(gnss_path, &cfg.gnss)?;
     let n0 = gnss.len();
     let qmax = cfg.gnss.max_rtklib_q;

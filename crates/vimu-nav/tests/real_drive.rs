@@ -263,3 +263,52 @@ delimiter = "semicolon"
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
+
+/// A mounting that misses 4.5 deg of yaw (as a user's forward axis often does) is measured by
+/// the side slip of straight driving: the estimate moves by the 4.5 deg put in, and turning
+/// the IMU by it gives back the calibrated mounting's estimate.
+#[test]
+fn a_heading_offset_is_estimated_from_straight_driving() {
+    let Some(base) = data() else {
+        eprintln!("rtklib-car-drive not found; skipped");
+        return;
+    };
+    let car = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments/nav/rtklib-car-drive.toml");
+    let cfg0 = RecordingConfig::load(&car).unwrap();
+    let mut cfg_off = cfg0.clone();
+    cfg_off.imu.heading_offset_deg = vimu_nav::recording::HeadingOffsetSetting::Given(-4.5);
+    let input = InputConfig::default();
+    let load =
+        |c| scenario_from_files(&base.join("imu.csv.gz"), &base.join("gnss.pos"), None, c, &input).unwrap();
+    let estimate = |s: &vimu_nav::pipeline::Scenario| {
+        let spec = RunSpec {
+            solver: Solver::Ekf,
+            model: s.model.unwrap(),
+            init: InitMode::Gnss,
+            outage: None,
+            use_gnss_velocity: false,
+            smoother_mode: SolveMode::Batch,
+            earth: EarthHandling::Compensated,
+        };
+        let r = run(s, &spec).unwrap();
+        vimu_nav::heading::heading_offset(&r.solution, 5.0, 3f64.to_radians()).unwrap()
+    };
+    let (s0, s1) = (load(&cfg0), load(&cfg_off));
+    let (e0, e1) = (estimate(&s0), estimate(&s1));
+    println!(
+        "calibrated mounting: offset {:.2} deg (spread {:.2}, {} samples); 4.5 deg off: {:.2} deg",
+        e0.offset.to_degrees(),
+        e0.spread.to_degrees(),
+        e0.samples,
+        e1.offset.to_degrees()
+    );
+    assert!(
+        ((e1.offset - e0.offset).to_degrees() - 4.5).abs() < 0.3,
+        "{e0:?} {e1:?}"
+    );
+    let fixed = estimate(&vimu_nav::heading::rotate_yaw(&s1, e1.offset));
+    assert!(
+        fixed.offset.abs() < 0.3f64.to_radians() + e0.offset.abs(),
+        "{fixed:?}"
+    );
+}
