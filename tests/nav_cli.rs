@@ -191,3 +191,77 @@ fn gnss_that_does_not_overlap_the_imu_is_a_clear_error() {
     assert!(!out.join("solution.csv").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A recording given as files plus a configuration: `--truth FILE` scores it and starts it;
+/// without truth, `--init truth` says where truth comes from; `--print-config` prints a
+/// configuration that `--config` reads.
+#[test]
+fn a_recording_with_truth_file_is_scored_and_print_config_is_a_valid_config() {
+    let dir = tmp("rec");
+    let seq = dir.join("seq");
+    std::fs::create_dir_all(&seq).unwrap();
+    sequence(&seq, 0.0);
+    let cfg = dir.join("rec.toml");
+    std::fs::write(
+        &cfg,
+        "[imu]\nformat = \"vimu\"\nmounting_rpy_deg = \"forward-right-down\"\nrate_hz = 100.0\n\
+         [gnss]\nformat = \"vimu\"\nantenna_lever_arm_m = [0.3, 0.0, -1.0]\n[truth]\nformat = \"vimu\"\n",
+    )
+    .unwrap();
+    let (imu, gnss, truth) = (
+        seq.join("imu_lowcost.csv"),
+        seq.join("gnss.csv"),
+        seq.join("truth.csv"),
+    );
+    let args = |out: &Path, with_truth: bool| {
+        let mut a: Vec<String> = [
+            "nav",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--imu",
+            imu.to_str().unwrap(),
+            "--gnss",
+            gnss.to_str().unwrap(),
+            "--solver",
+            "ekf",
+            "--out",
+            out.to_str().unwrap(),
+        ]
+        .map(String::from)
+        .to_vec();
+        if with_truth {
+            a.extend(["--truth".into(), truth.to_str().unwrap().into()]);
+        } else {
+            a.extend(["--init".into(), "truth".into()]);
+        }
+        a
+    };
+    let out = dir.join("scored");
+    let a = args(&out, true);
+    let o = vimu(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = std::fs::read_to_string(out.join("run.json")).unwrap();
+    assert!(
+        run.contains("Truth"),
+        "--init truth is the default with --truth: {run}"
+    );
+    // Started from the truth and updated by GNSS for 60 s: metres at most.
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("metrics.json")).unwrap()).unwrap();
+    assert!(m["rms"]["e"].as_f64().unwrap() < 2.0, "{m}");
+    let a = args(&dir.join("unscored"), false);
+    let o = vimu(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--init truth needs truth: a sequence with truth.csv, or --truth FILE"),
+        "{err}"
+    );
+
+    let o = vimu(&["nav", "--print-config"]);
+    assert!(o.status.success());
+    let printed = dir.join("printed.toml");
+    std::fs::write(&printed, &o.stdout).unwrap();
+    vimu_nav::pipeline::RecordingConfig::load(&printed).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+}

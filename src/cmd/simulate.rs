@@ -45,6 +45,21 @@ pub struct Args {
     /// (imu_lowcost_no_<source>.csv; the oracle study of experiments/nav/error_sources.py).
     #[arg(long)]
     oracle: bool,
+    /// Simulate along this recorded or reference trajectory instead of the scenario's route
+    /// (with --scenario, whose sensors, GNSS and rate are used; its route and vehicle are not).
+    #[arg(long, requires = "scenario")]
+    trajectory: Option<PathBuf>,
+    /// Format of --trajectory: vimu (truth.csv), solution, kf-gins, ie (Inertial Explorer) or
+    /// text; default: the --trajectory-config's [truth] table, else vimu.
+    #[arg(long, requires = "trajectory")]
+    trajectory_format: Option<String>,
+    /// A TOML file with a `[truth]` table (a `vimu nav --config` file works): the trajectory's
+    /// format, text column map and the point it describes.
+    #[arg(long, requires = "trajectory")]
+    trajectory_config: Option<PathBuf>,
+    /// GNSS scene quality along --trajectory: open_sky, urban, trees, elevated, tunnel.
+    #[arg(long, default_value = "open_sky", requires = "trajectory")]
+    scene: String,
     /// Scenarios folder (holds profiles/, vehicles/, suites/); default: found from the
     /// scenario file, else ./scenarios.
     #[arg(long)]
@@ -82,6 +97,65 @@ fn run_one(sc: &Scenario, ctx: &SimContext, out: &Path, duration: f64) -> Result
     Ok(())
 }
 
+/// `--trajectory`: the given samples moved to the vehicle reference point, then simulated.
+fn run_along(sc: &Scenario, ctx: &SimContext, file: &Path, args: &Args) -> Result<()> {
+    if args.duration.is_some() {
+        bail!("--duration does not apply to --trajectory (its span is the trajectory's)");
+    }
+    let mut truth = match &args.trajectory_config {
+        Some(c) => vimu_nav::recording::load_truth_config(c)?,
+        None => vimu_nav::recording::TruthConfig::default(),
+    };
+    if let Some(f) = &args.trajectory_format {
+        truth.format = f.clone();
+    }
+    let mut samples = vimu_nav::recording::read_truth_as(file, &truth)
+        .with_context(|| format!("reading the trajectory {}", file.display()))?;
+    let lever = nalgebra::Vector3::from(truth.lever_arm_m);
+    if lever != nalgebra::Vector3::zeros() {
+        for s in &mut samples {
+            let q = vimu_core::Euler::new(s.roll, s.pitch, s.yaw).to_quat();
+            let p = vimu_core::earth::from_ned_offset(
+                &vimu_core::Geodetic::new(s.lat, s.lon, s.h),
+                &(q * -lever),
+            )?;
+            (s.lat, s.lon, s.h) = (p.lat, p.lon, p.h);
+        }
+    }
+    let scene: vimu_sim::scenario::Scene =
+        toml::Value::String(args.scene.clone()).try_into().map_err(|_| {
+            anyhow::anyhow!(
+                "--scene {:?}: one of open_sky, urban, trees, elevated, tunnel",
+                args.scene
+            )
+        })?;
+    // GPS seconds since 1980 are past 1e8 s (1983); stamps of a relative scale are not.
+    let time_scale = if samples.first().is_some_and(|s| s.t > 1e8) {
+        vimu_io::sequence::TimeScale::Gps
+    } else {
+        vimu_io::sequence::TimeScale::Relative
+    };
+    let given = vimu_sim::sequence::along::GivenTrajectory {
+        samples: &samples,
+        time_scale,
+        source: file.display().to_string(),
+    };
+    let start = Instant::now();
+    let sum = vimu_sim::sequence::along::simulate_along(&given, sc, scene, ctx, &args.out)
+        .with_context(|| format!("simulating along {} into {}", file.display(), args.out.display()))?;
+    eprintln!(
+        "{}: {:.0} s along {} in {:.1} s, {} IMU samples, {} GNSS fixes -> {}",
+        sc.name,
+        sum.duration_s,
+        file.display(),
+        start.elapsed().as_secs_f64(),
+        sum.imu_samples,
+        sum.gnss_fixes,
+        sum.dir.display()
+    );
+    Ok(())
+}
+
 /// The command line's sensor overrides.
 fn adjust(sc: &mut Scenario, args: &Args) {
     for s in &mut sc.sensor {
@@ -108,11 +182,14 @@ pub fn run(args: Args) -> Result<()> {
                 Some(d) => d.clone(),
                 None => find_scenarios_root(&base).unwrap_or_else(|| super::builtin(Path::new("scenarios"))),
             };
-            let duration = vimu_sim::sequence::duration_of(&sc, args.duration);
             let ctx = SimContext {
                 base,
                 scenarios_root: root,
             };
+            if let Some(traj) = &args.trajectory {
+                return run_along(&sc, &ctx, traj, &args);
+            }
+            let duration = vimu_sim::sequence::duration_of(&sc, args.duration);
             run_one(&sc, &ctx, &args.out, duration)
         }
         (None, Some(name)) => {

@@ -226,6 +226,26 @@ impl RecordingConfig {
     }
 }
 
+/// The `[truth]` table alone of a TOML file (a `vimu nav --config` file, or one holding only
+/// that table): for `vimu simulate --trajectory`.
+pub fn load_truth_config(path: &Path) -> Result<TruthConfig, NavError> {
+    #[derive(Deserialize)]
+    struct Only {
+        #[serde(default)]
+        truth: TruthConfig,
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| NavError::Io {
+        path: path.to_path_buf(),
+        what: e.to_string(),
+    })?;
+    let only: Only = toml::from_str(&text).map_err(|e| NavError::Parse {
+        path: path.to_path_buf(),
+        line: toml_line(&text, &e),
+        what: e.message().to_string(),
+    })?;
+    Ok(only.truth)
+}
+
 fn io(e: vimu_io::Error) -> NavError {
     NavError::Input(e.to_string())
 }

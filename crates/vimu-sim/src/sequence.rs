@@ -26,6 +26,8 @@ use crate::route::Route;
 use crate::scenario::{OutputKind, Platform as PlatformKind, Scenario, Scene, SensorRole, SensorSpec};
 use crate::{SimError, derive_seed};
 
+pub mod along;
+
 /// Seconds of output per chunk.
 const CHUNK_S: f64 = 10.0;
 /// Physics steps of overlap on each side of a chunk.
