@@ -156,6 +156,90 @@ impl SensorChain {
     }
 }
 
+/// The IMU side of a sequence being written: the low-cost and reference error chains, the
+/// two error-free streams and the truth (at the reference IMU).
+struct ImuOutputs {
+    chains: [SensorChain; 2],
+    ideal: ImuWriter,
+    ideal_low: ImuWriter,
+    truth: TruthWriter,
+}
+
+impl ImuOutputs {
+    fn create(sc: &Scenario, ctx: &SimContext, out: &Path) -> Result<Self, SimError> {
+        let (low, refr) = (sc.sensor(SensorRole::Lowcost), sc.sensor(SensorRole::Reference));
+        let chain = |spec: &SensorSpec, stream, file| {
+            SensorChain::new(
+                spec,
+                load_profile(spec, ctx)?,
+                sc.rate_hz,
+                derive_seed(sc.seed, stream),
+                out,
+                file,
+                ctx,
+            )
+        };
+        Ok(ImuOutputs {
+            chains: [
+                chain(low, STREAM_LOWCOST, LOWCOST_FILE)?,
+                chain(refr, STREAM_REFERENCE, REFERENCE_FILE)?,
+            ],
+            ideal: ImuWriter::create(out.join(IDEAL_FILE), imu_kind(refr.output))?,
+            ideal_low: ImuWriter::create(out.join(IDEAL_LOWCOST_FILE), imu_kind(low.output))?,
+            truth: TruthWriter::create(out.join(TRUTH_FILE))?,
+        })
+    }
+
+    /// The interval (t0, t1] on the low-cost and reference sites' `splines`: each site's
+    /// error-free increments on the true time grid, the error models applied to the interval
+    /// each sensor's clock covers (`load`: the heat load of self-heating), the truth at t1.
+    fn interval(
+        &mut self,
+        splines: &[SplineTrajectory],
+        t0: f64,
+        t1: f64,
+        load: f64,
+    ) -> Result<(), SimError> {
+        let quad = Quadrature { substeps: 1 };
+        let exact = [
+            integrate_rates(&splines[0], t0, t1, quad)?,
+            integrate_rates(&splines[1], t0, t1, quad)?,
+        ];
+        for (w, (dth, dv)) in [&mut self.ideal_low, &mut self.ideal].into_iter().zip(exact) {
+            let inc = IncrementSample {
+                t: t1,
+                dt: t1 - t0,
+                dtheta: dth,
+                dvel: dv,
+            };
+            push(w, &inc, None)?;
+        }
+        self.truth.push(&truth_sample(&splines[1], t1)?)?;
+        for (j, ch) in self.chains.iter_mut().enumerate() {
+            let off = ch.spec.time_offset_s;
+            let inc = if off == 0.0 {
+                exact[j]
+            } else {
+                integrate_rates(&splines[j], t0 + off, t1 + off, quad)?
+            };
+            ch.push(t1, t1 - t0, inc, load)?;
+        }
+        Ok(())
+    }
+
+    /// Closes every file; the two sensors' profile names.
+    fn finish(self) -> Result<[String; 2], SimError> {
+        let [a, b] = self.chains;
+        let names = [a.profile_name.clone(), b.profile_name.clone()];
+        a.finish()?;
+        b.finish()?;
+        self.ideal.finish()?;
+        self.ideal_low.finish()?;
+        self.truth.finish()?;
+        Ok(names)
+    }
+}
+
 fn load_profile(spec: &SensorSpec, ctx: &SimContext) -> Result<(SensorProfile, String), SimError> {
     let path = crate::scenario::profile_path(&spec.profile, &ctx.base, &ctx.scenarios_root);
     let mut p = SensorProfile::load(&path).map_err(|e| SimError::Profile {
@@ -269,29 +353,7 @@ pub fn simulate_sequence(
     let rate = sc.rate_hz;
     let dt_out = 1.0 / rate;
     let steps_per_out = (PHYSICS_HZ as f64 / rate).round() as usize;
-    let mut chains = [
-        SensorChain::new(
-            &low,
-            load_profile(&low, ctx)?,
-            rate,
-            derive_seed(sc.seed, STREAM_LOWCOST),
-            out,
-            LOWCOST_FILE,
-            ctx,
-        )?,
-        SensorChain::new(
-            &refr,
-            load_profile(&refr, ctx)?,
-            rate,
-            derive_seed(sc.seed, STREAM_REFERENCE),
-            out,
-            REFERENCE_FILE,
-            ctx,
-        )?,
-    ];
-    let mut ideal = ImuWriter::create(out.join(IDEAL_FILE), imu_kind(refr.output))?;
-    let mut ideal_low = ImuWriter::create(out.join(IDEAL_LOWCOST_FILE), imu_kind(low.output))?;
-    let mut truth = TruthWriter::create(out.join(TRUTH_FILE))?;
+    let mut imu_out = ImuOutputs::create(sc, ctx, out)?;
     let mut gnss_w = GnssWriter::create(out.join(GNSS_FILE), sc.gnss.velocity)?;
     let mut receiver = Receiver::new(
         sc.gnss.rate_hz,
@@ -320,7 +382,6 @@ pub fn simulate_sequence(
     let total_steps = settle_steps + n_out * steps_per_out + OVERLAP_STEPS + 1;
     let steps_per_gnss = (PHYSICS_HZ as f64 / sc.gnss.rate_hz).round() as usize;
     let chunk_out = (CHUNK_S * rate).round() as usize;
-    let quad = Quadrature { substeps: 1 };
 
     let mut buf: [VecDeque<LocalPoseSample>; 2] = [VecDeque::new(), VecDeque::new()];
     // The engine (heat load of the IMUs' self-heating) per physics step, beside buf[0].
@@ -387,37 +448,14 @@ pub fn simulate_sequence(
                 .map(|b| SplineTrajectory::from_local(frame, b.make_contiguous()))
                 .collect::<Result<_, _>>()?;
             if done_out == 0 {
-                truth.push(&truth_sample(&splines[1], 0.0)?)?;
+                imu_out.truth.push(&truth_sample(&splines[1], 0.0)?)?;
             }
             for k in done_out + 1..=k_end {
                 let (t0, t1) = ((k - 1) as f64 * dt_out, k as f64 * dt_out);
-                // Each site's error-free increments on the true time grid.
-                let exact = [
-                    integrate_rates(&splines[0], t0, t1, quad)?,
-                    integrate_rates(&splines[1], t0, t1, quad)?,
-                ];
-                for (w, (dth, dv)) in [&mut ideal_low, &mut ideal].into_iter().zip(exact) {
-                    let inc = IncrementSample {
-                        t: t1,
-                        dt: t1 - t0,
-                        dtheta: dth,
-                        dvel: dv,
-                    };
-                    push(w, &inc, None)?;
-                }
-                truth.push(&truth_sample(&splines[1], t1)?)?;
                 let t_first = buf[0].front().map_or(t1, |s| s.t);
                 let step = ((t1 - t_first) * PHYSICS_HZ as f64).round() as usize;
                 let load = f64::from(u8::from(engine.get(step).copied().unwrap_or(false)));
-                for (j, ch) in chains.iter_mut().enumerate() {
-                    let off = ch.spec.time_offset_s;
-                    let inc = if off == 0.0 {
-                        exact[j]
-                    } else {
-                        integrate_rates(&splines[j], t0 + off, t1 + off, quad)?
-                    };
-                    ch.push(t1, t1 - t0, inc, load)?;
-                }
+                imu_out.interval(&splines, t0, t1, load)?;
             }
             done_out = k_end;
             progress(done_out as f64 * dt_out);
@@ -443,13 +481,7 @@ pub fn simulate_sequence(
         ..sc.clone()
     };
     write_atomic(&out.join(SCENARIO_FILE), resolved.to_toml().as_bytes())?;
-    let names = [chains[0].profile_name.clone(), chains[1].profile_name.clone()];
-    for ch in chains {
-        ch.finish()?;
-    }
-    ideal.finish()?;
-    ideal_low.finish()?;
-    truth.finish()?;
+    let names = imu_out.finish()?;
     gnss_w.finish()?;
     if let Some(l) = lidar {
         l.finish()?;

@@ -11,18 +11,14 @@ use std::path::Path;
 
 use nalgebra::Vector3;
 use vimu_core::earth::from_ned_offset;
-use vimu_core::{
-    Curvilinear, Euler, Geodetic, IncrementSample, LocalPoseSample, SplineTrajectory, Trajectory,
-};
+use vimu_core::{Curvilinear, Euler, Geodetic, LocalPoseSample, SplineTrajectory, Trajectory};
 use vimu_io::sequence::TimeScale;
-use vimu_io::{GnssWriter, ImuWriter, Sequence, TruthSample, TruthWriter};
+use vimu_io::{GnssWriter, Sequence, TruthSample};
 
 use super::{
-    GNSS_FILE, IDEAL_FILE, IDEAL_LOWCOST_FILE, SCENARIO_FILE, STREAM_GNSS, STREAM_LOWCOST, STREAM_REFERENCE,
-    SensorChain, SequenceSummary, SimContext, TRUTH_FILE, build_meta, imu_kind, load_profile, push,
-    truth_sample, write_atomic,
+    GNSS_FILE, ImuOutputs, SCENARIO_FILE, STREAM_GNSS, SequenceSummary, SimContext, build_meta, truth_sample,
+    write_atomic,
 };
-use super::{LOWCOST_FILE, REFERENCE_FILE};
 use crate::gnss::Receiver;
 use crate::scenario::{Origin, Scenario, Scene, SensorRole};
 use crate::{SimError, derive_seed};
@@ -107,61 +103,13 @@ pub fn simulate_along(
         path: out.to_path_buf(),
         source,
     })?;
-    let mut chains = [
-        SensorChain::new(
-            &low,
-            load_profile(&low, ctx)?,
-            rate,
-            derive_seed(sc.seed, STREAM_LOWCOST),
-            out,
-            LOWCOST_FILE,
-            ctx,
-        )?,
-        SensorChain::new(
-            &refr,
-            load_profile(&refr, ctx)?,
-            rate,
-            derive_seed(sc.seed, STREAM_REFERENCE),
-            out,
-            REFERENCE_FILE,
-            ctx,
-        )?,
-    ];
-    let mut ideal = ImuWriter::create(out.join(IDEAL_FILE), imu_kind(refr.output))?;
-    let mut ideal_low = ImuWriter::create(out.join(IDEAL_LOWCOST_FILE), imu_kind(low.output))?;
-    let mut truth = TruthWriter::create(out.join(TRUTH_FILE))?;
-    truth.push(&truth_sample(&splines[1], t_begin)?)?;
-    let quad = vimu_core::Quadrature { substeps: 1 };
+    let mut imu_out = ImuOutputs::create(sc, ctx, out)?;
+    imu_out.truth.push(&truth_sample(&splines[1], t_begin)?)?;
     let dt = 1.0 / rate;
     for k in 1..=n_out {
         let (t0, t1) = (t_begin + (k - 1) as f64 * dt, t_begin + k as f64 * dt);
-        let exact = [
-            vimu_core::integrate_rates(&splines[0], t0, t1, quad)?,
-            vimu_core::integrate_rates(&splines[1], t0, t1, quad)?,
-        ];
-        for (w, (dth, dv)) in [&mut ideal_low, &mut ideal].into_iter().zip(exact) {
-            push(
-                w,
-                &IncrementSample {
-                    t: t1,
-                    dt: t1 - t0,
-                    dtheta: dth,
-                    dvel: dv,
-                },
-                None,
-            )?;
-        }
-        truth.push(&truth_sample(&splines[1], t1)?)?;
-        for (j, ch) in chains.iter_mut().enumerate() {
-            let off = ch.spec.time_offset_s;
-            let inc = if off == 0.0 {
-                exact[j]
-            } else {
-                vimu_core::integrate_rates(&splines[j], t0 + off, t1 + off, quad)?
-            };
-            // A vehicle on the move: the engine's heat load is on throughout.
-            ch.push(t1, t1 - t0, inc, 1.0)?;
-        }
+        // A vehicle on the move: the engine's heat load is on throughout.
+        imu_out.interval(&splines, t0, t1, 1.0)?;
     }
     let mut gnss_w = GnssWriter::create(out.join(GNSS_FILE), sc.gnss.velocity)?;
     let mut receiver = Receiver::new(
@@ -201,13 +149,7 @@ pub fn simulate_along(
         ..sc.clone()
     };
     write_atomic(&out.join(SCENARIO_FILE), resolved.to_toml().as_bytes())?;
-    let names = [chains[0].profile_name.clone(), chains[1].profile_name.clone()];
-    for ch in chains {
-        ch.finish()?;
-    }
-    ideal.finish()?;
-    ideal_low.finish()?;
-    truth.finish()?;
+    let names = imu_out.finish()?;
     gnss_w.finish()?;
     let scene_times = vec![(t_begin, t_last, scene)];
     let mut meta = build_meta(&resolved, &names, &scene_times, duration);
