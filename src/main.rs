@@ -45,6 +45,7 @@ enum Command {
 
 fn main() -> Result<()> {
     vimu_core::exit_quietly_on_closed_pipe();
+    vimu_core::keep_freed_memory();
     dispatch(Cli::parse().command)
 }
 

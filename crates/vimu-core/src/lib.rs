@@ -87,3 +87,19 @@ pub fn exit_quietly_on_closed_pipe() {
         signal(SIGPIPE, SIG_DFL);
     }
 }
+
+/// Tells glibc's malloc to keep freed memory for reuse: a trim threshold of 1 GiB and a fixed
+/// mmap threshold at its largest (32 MiB on 64-bit). libtorch frees and reallocates the same
+/// tensor sizes every training and sampling step; with glibc's defaults each large one goes
+/// back to the kernel and comes back as fresh zeroed pages (about a million minor page faults
+/// in `vimu-ml bench`, docs/benchmarks.md). Call first thing in `main`; returns whether glibc
+/// took both settings.
+pub fn keep_freed_memory() -> bool {
+    unsafe extern "C" {
+        fn mallopt(param: i32, value: i32) -> i32;
+    }
+    const M_TRIM_THRESHOLD: i32 = -1;
+    const M_MMAP_THRESHOLD: i32 = -3;
+    // SAFETY: mallopt only changes allocator parameters; called before other threads start.
+    unsafe { mallopt(M_TRIM_THRESHOLD, 1 << 30) == 1 && mallopt(M_MMAP_THRESHOLD, 32 << 20) == 1 }
+}
