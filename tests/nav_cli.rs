@@ -258,6 +258,34 @@ fn a_recording_with_truth_file_is_scored_and_print_config_is_a_valid_config() {
         "{err}"
     );
 
+    // --error-model config where no configuration gives noise: what to do instead.
+    let a = args(&dir.join("no-noise"), true);
+    let mut a: Vec<&str> = a.iter().map(String::as_str).collect();
+    a.extend(["--error-model", "config"]);
+    let o = vimu(&a);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success()
+            && err.contains("rec.toml gives no noise (noise = \"PROFILE\" or a [noise] table"),
+        "{err}"
+    );
+    let o = vimu(&[
+        "nav",
+        "--sequence",
+        seq.to_str().unwrap(),
+        "--imu",
+        "lowcost",
+        "--error-model",
+        "config",
+        "--out",
+        dir.join("seq-config").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--error-model config needs --config FILE"),
+        "{err}"
+    );
+
     let o = vimu(&["nav", "--print-config"]);
     assert!(o.status.success());
     let printed = dir.join("printed.toml");

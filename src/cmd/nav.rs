@@ -155,8 +155,16 @@ pub fn run(a: Args) -> Result<()> {
         }
     });
     let model: ImuStochastic = if model_name == "config" {
-        scn.model
-            .context("--error-model config: the --config file has no [noise] table")?
+        match (&a.config, scn.model) {
+            (Some(_), Some(m)) => m,
+            (Some(c), None) => bail!(
+                "--error-model config: {} gives no noise (noise = \"PROFILE\" or a [noise] table; see --print-config), or name a profile with --error-model",
+                c.display()
+            ),
+            (None, _) => bail!(
+                "--error-model config needs --config FILE; with --sequence name a profile (lowcost, reference, NAME or FILE)"
+            ),
+        }
     } else {
         ImuStochastic::from_profile(&load_profile(&model_name)?)
     };

@@ -33,7 +33,9 @@ pub struct LidarEntry {
     pub model: String,
     /// Lever arm from the vehicle reference point to the LiDAR origin, body frame, m.
     pub lever_arm_m: [f64; 3],
-    /// Boresight: roll, pitch, yaw of the LiDAR frame relative to the vehicle body frame, deg.
+    /// Boresight: roll, pitch, yaw of the LiDAR frame relative to the vehicle body frame, deg
+    /// (any form of [`crate::mounting`]).
+    #[serde(deserialize_with = "crate::mounting::rpy_deg")]
     pub mounting_rpy_deg: [f64; 3],
     /// 1-σ range noise, m.
     pub range_noise_m: f64,

@@ -30,55 +30,77 @@ pub struct RecordingConfig {
     pub gnss: GnssConfig,
     #[serde(default)]
     pub truth: TruthConfig,
+    /// The filter's IMU model for this recording: a sensor profile (`noise = "NAME"` or a
+    /// path, relative to this file's folder; or an inline `[noise]` profile table, the schema of
+    /// `scenarios/profiles/`), or the densities shorthand ([`NoiseConfig`]).
     #[serde(default)]
-    pub noise: Option<NoiseConfig>,
+    pub noise: Option<NoiseSetting>,
     #[serde(default = "default_min_speed")]
     pub align_min_speed_m_s: f64,
+    /// The folder of the file this was read from (relative profile paths).
+    #[serde(skip)]
+    pub dir: std::path::PathBuf,
+}
+
+/// `noise`: a sensor profile by name or path, an inline profile, or the densities shorthand.
+#[derive(Clone, Debug, PartialEq)]
+pub enum NoiseSetting {
+    Profile(String),
+    Inline(Box<vimu_allan::SensorProfile>),
+    Densities(NoiseConfig),
+}
+
+/// Keys of the densities shorthand; a `[noise]` table with any of them is read as one.
+const DENSITY_KEYS: [&str; 6] = [
+    "gyro_deg_s_sqrt_hz",
+    "accel_ug_sqrt_hz",
+    "gyro_bias_deg_h",
+    "accel_bias_mg",
+    "bias_corr_time_s",
+    "scale_factor_ppm",
+];
+
+impl<'de> Deserialize<'de> for NoiseSetting {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        match toml::Value::deserialize(d)? {
+            toml::Value::String(s) => Ok(NoiseSetting::Profile(s)),
+            toml::Value::Table(t) if t.keys().any(|k| DENSITY_KEYS.contains(&k.as_str())) => {
+                toml::Value::Table(t)
+                    .try_into()
+                    .map(NoiseSetting::Densities)
+                    .map_err(|e| D::Error::custom(format!("[noise] as densities: {}", e.message())))
+            }
+            toml::Value::Table(mut t) => {
+                // An inline profile needs no name or rate of its own.
+                t.entry("name")
+                    .or_insert_with(|| "[noise] of the recording configuration".into());
+                t.entry("sample_rate_hz").or_insert(toml::Value::Float(100.0));
+                let why = |e: String| {
+                    D::Error::custom(format!(
+                        "[noise] as a sensor profile (or give the densities {}): {e}",
+                        DENSITY_KEYS.join(", ")
+                    ))
+                };
+                let p: vimu_allan::SensorProfile = toml::Value::Table(t)
+                    .try_into()
+                    .map_err(|e: toml::de::Error| why(e.message().to_string()))?;
+                p.validate().map_err(|e| why(e.to_string()))?;
+                Ok(NoiseSetting::Inline(Box::new(p)))
+            }
+            _ => Err(D::Error::custom(
+                "noise: a profile name or path (\"hguide-i300\", \"imu.toml\"), or a [noise] table",
+            )),
+        }
+    }
 }
 
 fn default_min_speed() -> f64 {
     3.0
 }
 
-/// The named mountings of a level IMU on a forward-right-down vehicle frame.
-pub const MOUNTING_PRESETS: [(&str, [f64; 3]); 3] = [
-    ("forward-right-down", [0.0, 0.0, 0.0]),
-    ("right-forward-up", [180.0, 0.0, 90.0]),
-    ("forward-left-up", [180.0, 0.0, 0.0]),
-];
-
-/// A mounting written as one rotation, a preset name, or a chain of either.
-fn one_or_chain<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<[f64; 3]>, D::Error> {
-    #[derive(Deserialize)]
-    #[serde(untagged)]
-    enum Step {
-        Angles([f64; 3]),
-        Preset(String),
-    }
-    #[derive(Deserialize)]
-    #[serde(untagged)]
-    enum Mounting {
-        One(Step),
-        Chain(Vec<Step>),
-    }
-    let names = || MOUNTING_PRESETS.map(|p| p.0).join(", ");
-    let step = |s: Step| match s {
-        Step::Angles(a) => Ok(a),
-        Step::Preset(n) => MOUNTING_PRESETS
-            .iter()
-            .find(|p| p.0 == n)
-            .map(|p| p.1)
-            .ok_or_else(|| serde::de::Error::custom(format!("mounting {n:?}: the presets are {}", names()))),
-    };
-    match Mounting::deserialize(d) {
-        Ok(Mounting::One(s)) => Ok(vec![step(s)?]),
-        Ok(Mounting::Chain(c)) => c.into_iter().map(step).collect(),
-        Err(_) => Err(serde::de::Error::custom(format!(
-            "mounting_rpy_deg: give one [roll, pitch, yaw] in degrees, a preset ({}), or a chain of them",
-            names()
-        ))),
-    }
-}
+/// The named mountings (one home: [`vimu_io::mounting`]).
+pub use vimu_io::mounting::PRESETS as MOUNTING_PRESETS;
 
 /// The 1-based line of a TOML error's position in `text` (0 when it has none).
 fn toml_line(text: &str, e: &toml::de::Error) -> usize {
@@ -98,7 +120,7 @@ pub struct ImuConfig {
     /// vehicle axes onto the IMU axes (so `C(r, p, y)` takes IMU-axis vectors into the vehicle
     /// frame); one `[r, p, y]` (as in a sequence's `meta.toml`), a preset name
     /// ([`MOUNTING_PRESETS`]) or a chain of them, applied to IMU vectors in order.
-    #[serde(deserialize_with = "one_or_chain")]
+    #[serde(deserialize_with = "vimu_io::mounting::chain")]
     pub mounting_rpy_deg: Vec<[f64; 3]>,
     /// IMU relative to the vehicle reference point, vehicle body frame, m.
     #[serde(default)]
@@ -195,7 +217,8 @@ fn default_truth_format() -> String {
     "vimu".into()
 }
 
-/// Noise of a recording when no sensor profile is given.
+/// The densities shorthand of `[noise]`: white noise, one Gauss-Markov bias per triad, scale
+/// factor (the filter model only; a sensor profile also drives the simulator).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NoiseConfig {
@@ -213,7 +236,34 @@ impl RecordingConfig {
             path: path.to_path_buf(),
             what: e.to_string(),
         })?;
-        Self::parse(&text, path)
+        let mut c = Self::parse(&text, path)?;
+        c.dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Ok(c)
+    }
+
+    /// The filter model the configuration's `noise` gives, if it gives one.
+    pub fn noise_model(&self) -> Result<Option<ImuStochastic>, NavError> {
+        Ok(match &self.noise {
+            None => None,
+            Some(NoiseSetting::Profile(name)) => {
+                let here = self.dir.join(name);
+                let p = if here.is_file() {
+                    crate::pipeline::load_profile(&here.to_string_lossy())?
+                } else {
+                    crate::pipeline::load_profile(name)?
+                };
+                Some(ImuStochastic::from_profile(&p))
+            }
+            Some(NoiseSetting::Inline(p)) => Some(ImuStochastic::from_profile(p)),
+            Some(NoiseSetting::Densities(n)) => Some(ImuStochastic::simple(
+                n.gyro_deg_s_sqrt_hz.to_radians(),
+                n.accel_ug_sqrt_hz * 1e-6 * vimu_io::validate::G0,
+                (n.gyro_bias_deg_h / 3600.0).to_radians(),
+                n.accel_bias_mg * 1e-3 * vimu_io::validate::G0,
+                n.bias_corr_time_s,
+                n.scale_factor_ppm * 1e-6,
+            )),
+        })
     }
 
     /// Parses `text`; errors name `path` and the line.
@@ -382,16 +432,7 @@ pub fn scenario_from_files(
     } else {
         Vector3::zeros()
     };
-    let model = cfg.noise.as_ref().map(|n| {
-        ImuStochastic::simple(
-            n.gyro_deg_s_sqrt_hz.to_radians(),
-            n.accel_ug_sqrt_hz * 1e-6 * vimu_io::validate::G0,
-            (n.gyro_bias_deg_h / 3600.0).to_radians(),
-            n.accel_bias_mg * 1e-3 * vimu_io::validate::G0,
-            n.bias_corr_time_s,
-            n.scale_factor_ppm * 1e-6,
-        )
-    });
+    let model = cfg.noise_model()?;
     Ok(Scenario {
         imu: p.imu,
         gnss: p.gnss,
@@ -475,6 +516,59 @@ mod tests {
         for f in ["rtklib_pos", "kf-gins", "solution", "ie", "yaw_ccw_east", "vu"] {
             assert!(SCHEMA.contains(f), "the schema does not name {f}");
         }
+    }
+
+    /// The three forms of `noise` give the filter model of their profile or densities, and a
+    /// wrong key says which keys each form takes.
+    #[test]
+    fn noise_is_a_profile_by_name_file_or_inline_or_the_densities_shorthand() {
+        let base = CONFIG.replace("MOUNT", "[0.0, 0.0, 0.0]");
+        // A top-level key goes before the first table.
+        let cfg = |noise: &str| {
+            let text = if noise.starts_with("noise =") {
+                format!("{noise}{base}")
+            } else {
+                format!("{base}{noise}")
+            };
+            RecordingConfig::parse(&text, Path::new("r.toml"))
+        };
+        let lowcost = ImuStochastic::from_profile(&crate::pipeline::load_profile("lowcost").unwrap());
+        let by_name = cfg("noise = \"hguide-i300\"\n").unwrap();
+        assert_eq!(by_name.noise_model().unwrap(), Some(lowcost));
+        let file = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../scenarios/profiles/hguide-i300.toml"
+        );
+        let by_file = cfg(&format!("noise = {file:?}\n")).unwrap();
+        assert_eq!(by_file.noise_model().unwrap(), Some(lowcost));
+        let inline = cfg("[noise.gyro.noise]\narw_deg_sqrt_h = [0.6, 0.6, 0.6]\n").unwrap();
+        let m = inline.noise_model().unwrap().unwrap();
+        assert!(
+            (m.gyro.white.x - 0.01f64.to_radians()).abs() < 1e-15,
+            "0.6 deg/sqrt(h) = 0.01 deg/sqrt(s)"
+        );
+        let dens = cfg("[noise]\ngyro_deg_s_sqrt_hz = 0.01\naccel_ug_sqrt_hz = 100.0\ngyro_bias_deg_h = 10.0\naccel_bias_mg = 1.0\nbias_corr_time_s = 300.0\nscale_factor_ppm = 100.0\n").unwrap();
+        let m = dens.noise_model().unwrap().unwrap();
+        assert!((m.gyro.white.x - 0.01f64.to_radians()).abs() < 1e-15 && m.gyro.bias_tau.x == 300.0);
+        let e = cfg("[noise]\ngyro_deg_s_sqrt_hz = 0.01\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("densities") && e.contains("accel_ug_sqrt_hz"), "{e}");
+        let e = cfg("[noise.gyro]\nturn_on_bias = [1.0, 1.0, 1.0]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("sensor profile")
+                && e.contains("turn_on_bias_deg_h")
+                && e.contains("gyro_deg_s_sqrt_hz"),
+            "{e}"
+        );
+        let e = cfg("noise = \"no-such-imu\"\n")
+            .unwrap()
+            .noise_model()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no-such-imu"), "{e}");
     }
 
     #[test]

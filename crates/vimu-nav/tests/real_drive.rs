@@ -259,6 +259,17 @@ delimiter = "semicolon"
     println!("init truth: outage end errors {e:?} m, RMS {:?}", st.rms);
     assert!(e.len() >= 4 && e.iter().all(|x| x.is_finite()));
     assert!(e[e.len() / 2] < 100.0, "{e:?}");
+
+    // `vimu eval nav --truth reference.txt --config recording.toml`: the same numbers as the
+    // run's own scoring.
+    let truth = vimu_nav::recording::read_truth_as(&dir.join("reference.txt"), &cfg.truth).unwrap();
+    let sols = [("truth-start".to_string(), from_truth.solution.clone())];
+    let (table, _) =
+        vimu_nav::pipeline::eval_solutions(&truth, &sols, f64::NEG_INFINITY, &dir.join("eval")).unwrap();
+    assert!(table.markdown().contains("| RMS | truth-start |"));
+    for (a, b) in table.stats[0].rms.iter().zip(&st.rms) {
+        assert!((a - b).abs() < 1e-9, "{:?} vs {:?}", table.stats[0].rms, st.rms);
+    }
     if keep.is_none() {
         let _ = std::fs::remove_dir_all(&dir);
     }

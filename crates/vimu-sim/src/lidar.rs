@@ -48,7 +48,7 @@ pub struct LidarSpec {
     pub lever_arm_m: [f64; 3],
     /// Roll, pitch, yaw of the LiDAR frame relative to the body frame, deg. `[90, 0, 90]`
     /// puts the spin axis forward and azimuth 0 at nadir: a scan plane across the track.
-    #[serde(default = "default_mount")]
+    #[serde(default = "default_mount", deserialize_with = "vimu_io::mounting::rpy_deg")]
     pub mounting_rpy_deg: [f64; 3],
     #[serde(default = "default_rotation")]
     pub rotation_hz: f64,

@@ -155,8 +155,9 @@ pub struct SensorSpec {
     /// From the vehicle reference point to the sensor, vehicle body frame (FRD), m.
     #[serde(default)]
     pub lever_arm_m: [f64; 3],
-    /// Roll, pitch, yaw of the sensor axes relative to the vehicle body frame, deg.
-    #[serde(default)]
+    /// The sensor's attitude in the vehicle body frame: roll, pitch, yaw, deg (read in any
+    /// form of `vimu_io::mounting`: a rotation, a preset or a chain).
+    #[serde(default, deserialize_with = "vimu_io::mounting::rpy_deg")]
     pub mounting_rpy_deg: [f64; 3],
     /// The sensor's stamps are late by this much: a sample stamped t covers the interval
     /// ending at true time t + time_offset_s. Recorded in meta.toml. At most 0.05 s.

@@ -115,8 +115,9 @@ pub struct ImuEntry {
     /// Inline noise terms, keys as in the profile format (units in the key names).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise: Option<toml::Table>,
-    /// Mounting: roll, pitch, yaw of the IMU axes relative to the vehicle body frame, deg.
-    #[serde(default = "zero3")]
+    /// Mounting: the IMU's attitude in the vehicle body frame, roll, pitch, yaw in deg (read
+    /// in any form of [`crate::mounting`], kept as the one rotation it amounts to).
+    #[serde(default = "zero3", deserialize_with = "crate::mounting::rpy_deg")]
     pub mounting_rpy_deg: [f64; 3],
     /// Lever arm from the vehicle reference point to the IMU, body frame, m.
     #[serde(default = "zero3")]
