@@ -516,6 +516,11 @@ mod tests {
         for f in ["rtklib_pos", "kf-gins", "solution", "ie", "yaw_ccw_east", "vu"] {
             assert!(SCHEMA.contains(f), "the schema does not name {f}");
         }
+        let docs = include_str!("../../../docs/nav.md");
+        assert!(
+            docs.contains(SCHEMA),
+            "docs/nav.md's copy of the schema differs from --print-config"
+        );
     }
 
     /// The three forms of `noise` give the filter model of their profile or densities, and a
@@ -588,6 +593,28 @@ mod tests {
         let c = RecordingConfig::parse(&text, Path::new("r.toml")).unwrap();
         let e = imu_format(&c.imu).unwrap_err().to_string();
         assert!(e.contains("[imu.text]"), "{e}");
+        let gnss = CONFIG
+            .replace("MOUNT", "[0.0, 0.0, 0.0]")
+            .replace("format = \"vimu\"\nantenna", "format = \"nmea\"\nantenna");
+        let c = RecordingConfig::parse(&gnss, Path::new("r.toml")).unwrap();
+        let e = read_gnss_as(Path::new("g.txt"), &c.gnss).unwrap_err().to_string();
+        assert!(
+            e.contains("GNSS format \"nmea\": one of rtklib_pos, vimu, kf-gins, text"),
+            "{e}"
+        );
+        let e = read_truth_as(
+            Path::new("t.txt"),
+            &TruthConfig {
+                format: "sbet".into(),
+                ..TruthConfig::default()
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("truth format \"sbet\": one of vimu, solution, kf-gins, ie, text"),
+            "{e}"
+        );
         let typo = format!(
             "{}[truth]\nformat = \"text\"\n[truth.text]\ncolumns = \"t,lat\"\nangle_units = \"deg\"\n",
             CONFIG.replace("MOUNT", "[0.0, 0.0, 0.0]")
