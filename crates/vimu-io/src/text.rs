@@ -205,6 +205,21 @@ impl AtomicFile {
     }
 }
 
+/// Streaming writers (`write!`, `writeln!`) write through it; errors are `std::io` errors
+/// of the temporary file, and nothing carries the final name before [`AtomicFile::commit`].
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self.out.as_mut() {
+            Some(w) => w.write(buf),
+            None => Err(std::io::Error::other("file already committed")),
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.out.as_mut().map_or(Ok(()), |w| w.flush())
+    }
+}
+
 impl Drop for AtomicFile {
     fn drop(&mut self) {
         if self.out.take().is_some() {

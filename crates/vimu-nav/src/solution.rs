@@ -87,10 +87,12 @@ pub fn write_solution(path: &Path, samples: &[NavSample]) -> Result<(), NavError
         path: path.to_path_buf(),
         what: e.to_string(),
     };
-    let tmp = path.with_extension("csv.tmp");
+    let fio = |e: vimu_io::Error| NavError::Io {
+        path: path.to_path_buf(),
+        what: e.to_string(),
+    };
+    let mut w = vimu_io::text::AtomicFile::create(path).map_err(fio)?;
     {
-        let f = std::fs::File::create(&tmp).map_err(io)?;
-        let mut w = std::io::BufWriter::new(f);
         writeln!(w, "{SOLUTION_HEADER}").map_err(io)?;
         for s in samples {
             let e = Euler::from_quat(&s.att);
@@ -130,9 +132,8 @@ pub fn write_solution(path: &Path, samples: &[NavSample]) -> Result<(), NavError
                 None => writeln!(w, ",,,,,,,,,").map_err(io)?,
             }
         }
-        w.flush().map_err(io)?;
     }
-    std::fs::rename(&tmp, path).map_err(io)
+    w.commit().map(|_| ()).map_err(fio)
 }
 
 /// Reads a `solution.csv` (or any file whose first ten columns are the `truth.csv` layout).

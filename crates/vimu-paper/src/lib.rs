@@ -39,10 +39,5 @@ impl PaperError {
 /// Writes through a temporary file beside `path` and a rename, so a reader (or an interrupt)
 /// never sees half a file under the final name.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), PaperError> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| PaperError::io(dir, e))?;
-    }
-    let tmp = path.with_extension("partial");
-    std::fs::write(&tmp, bytes).map_err(|e| PaperError::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| PaperError::io(path, e))
+    Ok(vimu_io::text::write_atomic(path, bytes)?)
 }

@@ -497,15 +497,8 @@ pub fn simulate_sequence(
     })
 }
 
-/// Writes `bytes` to a temporary file beside `path` and renames it into place.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
-    let tmp = path.with_extension(format!("partial-{}", std::process::id()));
-    let err = |source| SimError::File {
-        path: path.to_path_buf(),
-        source,
-    };
-    std::fs::write(&tmp, bytes).map_err(err)?;
-    std::fs::rename(&tmp, path).map_err(err)
+    Ok(vimu_io::text::write_atomic(path, bytes)?)
 }
 
 fn truth_sample(tr: &SplineTrajectory, t: f64) -> Result<TruthSample, SimError> {

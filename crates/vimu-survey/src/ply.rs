@@ -29,10 +29,8 @@ pub fn write_ply(
     comment: &str,
 ) -> Result<(), SurveyError> {
     let io = |e: std::io::Error| SurveyError::io(path, e);
-    let tmp = path.with_extension("ply.partial");
+    let mut w = vimu_io::text::AtomicFile::create(path)?;
     {
-        let f = std::fs::File::create(&tmp).map_err(io)?;
-        let mut w = std::io::BufWriter::new(f);
         write!(
             w,
             "ply\nformat binary_little_endian 1.0\ncomment {}\ncomment frame: x east, y north, z up (m) from lat {:.9} deg, lon {:.9} deg, h {:.4} m (curvilinear offsets)\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nproperty int target\nproperty float residual\nend_header\n",
@@ -45,14 +43,14 @@ pub fn write_ply(
         .map_err(io)?;
         for p in points {
             for v in p.enu {
-                w.write_all(&v.to_le_bytes()).map_err(io)?;
+                w.write_all(&v.to_le_bytes())?;
             }
-            w.write_all(&p.target.to_le_bytes()).map_err(io)?;
-            w.write_all(&p.residual.to_le_bytes()).map_err(io)?;
+            w.write_all(&p.target.to_le_bytes())?;
+            w.write_all(&p.residual.to_le_bytes())?;
         }
-        w.flush().map_err(io)?;
     }
-    std::fs::rename(&tmp, path).map_err(io)
+    w.commit()?;
+    Ok(())
 }
 
 /// Reads a cloud written by [`write_ply`] (that exact vertex layout).
