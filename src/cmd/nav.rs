@@ -101,8 +101,8 @@ pub fn run(a: Args) -> Result<()> {
         max_imu_gap_s: a.max_imu_gap,
         default_gnss_std_m: a.default_gnss_std,
     };
-    let mut heading_note = None;
-    let scn = match (&a.sequence, &a.config) {
+    let mut heading = HeadingOffsetSetting::default();
+    let mut scn = match (&a.sequence, &a.config) {
         (Some(dir), None) => {
             let choice = match role(&imu) {
                 Some(r) => ImuChoice::Role(r),
@@ -120,20 +120,9 @@ pub fn run(a: Args) -> Result<()> {
         (None, Some(cfg)) => {
             let gnss = a.gnss.as_ref().context("--config needs --gnss FILE")?;
             let rc = RecordingConfig::load(cfg)?;
-            let scn = scenario_from_files(&PathBuf::from(&imu), gnss, a.truth.as_deref(), &rc, &input)
-                .with_context(|| format!("loading {imu} and {}", gnss.display()))?;
-            match rc.imu.heading_offset_deg {
-                HeadingOffsetSetting::Given(d) => {
-                    heading_note = (d != 0.0).then(|| format!("given {d} deg"));
-                    scn
-                }
-                HeadingOffsetSetting::Estimate => {
-                    let (scn, note) = estimate_heading(scn, &a)?;
-                    eprintln!("heading offset: {note}");
-                    heading_note = Some(note);
-                    scn
-                }
-            }
+            heading = rc.imu.heading_offset_deg;
+            scenario_from_files(&PathBuf::from(&imu), gnss, a.truth.as_deref(), &rc, &input)
+                .with_context(|| format!("loading {imu} and {}", gnss.display()))?
         }
         _ => bail!("give either --sequence DIR or --config FILE (with --imu FILE --gnss FILE)"),
     };
@@ -167,6 +156,15 @@ pub fn run(a: Args) -> Result<()> {
         }
     } else {
         ImuStochastic::from_profile(&load_profile(&model_name)?)
+    };
+    let heading_note = match heading {
+        HeadingOffsetSetting::Given(d) => (d != 0.0).then(|| format!("given {d} deg")),
+        HeadingOffsetSetting::Estimate => {
+            let note;
+            (scn, note) = estimate_heading(scn, model, a.gnss_velocity)?;
+            eprintln!("heading offset: {note}");
+            Some(note)
+        }
     };
     let init = match a.init.as_deref() {
         Some("truth") => InitMode::Truth,
@@ -230,23 +228,20 @@ pub fn run(a: Args) -> Result<()> {
     Ok(())
 }
 
-/// The first pass of `heading_offset_deg = "estimate"`: an EKF from a moving start over all
-/// fixes, whose straight driving gives the yaw the mounting misses; the scenario turned by it.
+/// The first pass of `heading_offset_deg = "estimate"`: an EKF with the run's `model` from a
+/// moving start over all fixes, whose straight driving gives the yaw the mounting misses; the
+/// scenario turned by it.
 fn estimate_heading(
     scn: vimu_nav::pipeline::Scenario,
-    a: &Args,
+    model: ImuStochastic,
+    use_gnss_velocity: bool,
 ) -> Result<(vimu_nav::pipeline::Scenario, String)> {
-    let model = match (a.error_model.as_deref(), scn.model) {
-        (None | Some("config"), Some(m)) => m,
-        (Some(name), _) if name != "config" => ImuStochastic::from_profile(&load_profile(name)?),
-        _ => ImuStochastic::from_profile(&load_profile("lowcost")?),
-    };
     let first = RunSpec {
         solver: Solver::Ekf,
         model,
         init: InitMode::Gnss,
         outage: None,
-        use_gnss_velocity: a.gnss_velocity,
+        use_gnss_velocity,
         smoother_mode: SolveMode::Batch,
         earth: EarthHandling::Compensated,
     };

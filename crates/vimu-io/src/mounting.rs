@@ -63,15 +63,20 @@ pub fn rpy_deg<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
     chain(d).map(|c| fold(&c))
 }
 
+/// The rotation from the sensor's axes to the vehicle frame of a chain applied to sensor
+/// vectors in order: `C = C(last) ... C(first)`, each `C` the ZYX DCM of its angles.
+pub fn dcm(chain: &[[f64; 3]]) -> nalgebra::Matrix3<f64> {
+    chain.iter().fold(nalgebra::Matrix3::identity(), |acc, r| {
+        Euler::from_degrees(r[0], r[1], r[2]).to_dcm() * acc
+    })
+}
+
 /// The single rotation of a chain: `C(result) = C(last) ... C(first)`.
 pub fn fold(chain: &[[f64; 3]]) -> [f64; 3] {
     if let [one] = chain {
         return *one;
     }
-    let c = chain.iter().fold(nalgebra::Matrix3::identity(), |acc, r| {
-        Euler::from_degrees(r[0], r[1], r[2]).to_dcm() * acc
-    });
-    let e = Euler::from_dcm(&c);
+    let e = Euler::from_dcm(&dcm(chain));
     [e.roll.to_degrees(), e.pitch.to_degrees(), e.yaw.to_degrees()]
 }
 

@@ -50,15 +50,10 @@ pub struct Prepared {
 }
 
 /// The rotation from the IMU's axes to the vehicle body frame for a chain of roll-pitch-yaw
-/// rotations applied to IMU vectors in order: the first (the coarse orientation) takes IMU
-/// axes to an intermediate frame, the next (a fine correction) takes that into the vehicle
-/// frame: `C_imu^veh = C(last) ... C(first)`, each `C` the ZYX DCM of its angles. (On the
-/// RTKLIB car drive this order leaves 1.3 deg of mean side slip; the other order 9.3 deg.)
-pub fn mounting_dcm(chain_rpy_deg: &[[f64; 3]]) -> Matrix3<f64> {
-    chain_rpy_deg.iter().fold(Matrix3::identity(), |acc, r| {
-        Euler::from_degrees(r[0], r[1], r[2]).to_dcm() * acc
-    })
-}
+/// rotations applied to IMU vectors in order (the mounting convention of
+/// [`vimu_io::mounting`]). (On the RTKLIB car drive this order leaves 1.3 deg of mean side
+/// slip; the other order 9.3 deg.)
+pub use vimu_io::mounting::dcm as mounting_dcm;
 
 /// IMU increments in the vehicle body frame on the GNSS time scale: `t + time_offset_s`, axes
 /// rotated by `c_imu_to_vehicle`.

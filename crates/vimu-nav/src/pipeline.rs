@@ -68,7 +68,7 @@ pub struct Scenario {
     pub align_min_speed: f64,
 }
 
-fn io(e: vimu_io::Error) -> NavError {
+pub(crate) fn io(e: vimu_io::Error) -> NavError {
     NavError::Input(e.to_string())
 }
 

@@ -15,7 +15,7 @@ use vimu_io::formats::{
 use vimu_io::{GnssFix, TruthSample, ValidationConfig};
 
 use crate::input::{InputConfig, mounting_dcm, prepare, to_vehicle_frame};
-use crate::pipeline::Scenario;
+use crate::pipeline::{Scenario, io};
 use crate::{ImuStochastic, NavError};
 
 /// An annotated configuration with every key (`vimu nav --print-config`); it parses as it is.
@@ -99,9 +99,6 @@ fn default_min_speed() -> f64 {
     3.0
 }
 
-/// The named mountings (one home: [`vimu_io::mounting`]).
-pub use vimu_io::mounting::PRESETS as MOUNTING_PRESETS;
-
 /// The 1-based line of a TOML error's position in `text` (0 when it has none).
 fn toml_line(text: &str, e: &toml::de::Error) -> usize {
     e.span()
@@ -119,7 +116,7 @@ pub struct ImuConfig {
     /// The IMU's attitude in the vehicle frame, deg: roll-pitch-yaw (ZYX) angles that turn the
     /// vehicle axes onto the IMU axes (so `C(r, p, y)` takes IMU-axis vectors into the vehicle
     /// frame); one `[r, p, y]` (as in a sequence's `meta.toml`), a preset name
-    /// ([`MOUNTING_PRESETS`]) or a chain of them, applied to IMU vectors in order.
+    /// ([`vimu_io::mounting::PRESETS`]) or a chain of them, applied to IMU vectors in order.
     #[serde(deserialize_with = "vimu_io::mounting::chain")]
     pub mounting_rpy_deg: Vec<[f64; 3]>,
     /// IMU relative to the vehicle reference point, vehicle body frame, m.
@@ -232,11 +229,7 @@ pub struct NoiseConfig {
 
 impl RecordingConfig {
     pub fn load(path: &Path) -> Result<Self, NavError> {
-        let text = std::fs::read_to_string(path).map_err(|e| NavError::Io {
-            path: path.to_path_buf(),
-            what: e.to_string(),
-        })?;
-        let mut c = Self::parse(&text, path)?;
+        let mut c = Self::parse(&read_file(path)?, path)?;
         c.dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Ok(c)
     }
@@ -268,12 +261,24 @@ impl RecordingConfig {
 
     /// Parses `text`; errors name `path` and the line.
     pub fn parse(text: &str, path: &Path) -> Result<Self, NavError> {
-        toml::from_str(text).map_err(|e| NavError::Parse {
-            path: path.to_path_buf(),
-            line: toml_line(text, &e),
-            what: e.message().to_string(),
-        })
+        parse_toml(text, path)
     }
+}
+
+fn read_file(path: &Path) -> Result<String, NavError> {
+    std::fs::read_to_string(path).map_err(|e| NavError::Io {
+        path: path.to_path_buf(),
+        what: e.to_string(),
+    })
+}
+
+/// `text` (read from `path`) as a `T`; an error names `path` and the line.
+fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T, NavError> {
+    toml::from_str(text).map_err(|e| NavError::Parse {
+        path: path.to_path_buf(),
+        line: toml_line(text, &e),
+        what: e.message().to_string(),
+    })
 }
 
 /// The `[truth]` table alone of a TOML file (a `vimu nav --config` file, or one holding only
@@ -284,20 +289,7 @@ pub fn load_truth_config(path: &Path) -> Result<TruthConfig, NavError> {
         #[serde(default)]
         truth: TruthConfig,
     }
-    let text = std::fs::read_to_string(path).map_err(|e| NavError::Io {
-        path: path.to_path_buf(),
-        what: e.to_string(),
-    })?;
-    let only: Only = toml::from_str(&text).map_err(|e| NavError::Parse {
-        path: path.to_path_buf(),
-        line: toml_line(&text, &e),
-        what: e.message().to_string(),
-    })?;
-    Ok(only.truth)
-}
-
-fn io(e: vimu_io::Error) -> NavError {
-    NavError::Input(e.to_string())
+    Ok(parse_toml::<Only>(&read_file(path)?, path)?.truth)
 }
 
 fn needs_text<T: Clone>(table: &str, text: &Option<T>) -> Result<T, NavError> {
@@ -491,16 +483,17 @@ mod tests {
             "right-forward-up" => (Vector3::new(0.0, 0.0, 9.8), Vector3::new(0.0, 0.0, -0.1)),
             _ => (Vector3::new(0.0, 0.0, 9.8), Vector3::new(0.0, 0.0, -0.1)),
         };
-        for (name, rpy) in MOUNTING_PRESETS {
+        let presets = vimu_io::mounting::PRESETS;
+        for (name, rpy) in presets {
             let c = mounting_dcm(&[rpy]);
             let (f, w) = up_and_yaw_right(name);
             assert!((c * f - Vector3::new(0.0, 0.0, -9.8)).norm() < 1e-12, "{name}");
             assert!((c * w - Vector3::new(0.0, 0.0, 0.1)).norm() < 1e-12, "{name}");
         }
         // Forward is x of forward-* and y of right-forward-up.
-        let rfu = mounting_dcm(&[MOUNTING_PRESETS[1].1]);
+        let rfu = mounting_dcm(&[presets[1].1]);
         assert!((rfu * Vector3::new(0.0, 1.0, 0.0) - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-12);
-        let flu = mounting_dcm(&[MOUNTING_PRESETS[2].1]);
+        let flu = mounting_dcm(&[presets[2].1]);
         assert!((flu * Vector3::new(0.0, 1.0, 0.0) - Vector3::new(0.0, -1.0, 0.0)).norm() < 1e-12);
     }
 

@@ -550,20 +550,12 @@ pub struct TextImuOptions {
     pub accel_unit: AccelUnit,
     #[serde(default, deserialize_with = "super::table::by_name")]
     pub time: TimeInput,
-    #[serde(default = "unit_s")]
+    #[serde(default = "super::table::one")]
     pub time_unit_s: f64,
-    #[serde(default = "auto_delimiter", deserialize_with = "super::table::by_name")]
+    #[serde(default = "super::table::auto", deserialize_with = "super::table::by_name")]
     pub delimiter: Delimiter,
     #[serde(default, deserialize_with = "super::table::by_name")]
     pub header: HeaderMode,
-}
-
-fn unit_s() -> f64 {
-    1.0
-}
-
-fn auto_delimiter() -> Delimiter {
-    Delimiter::Auto
 }
 
 impl TextImuOptions {

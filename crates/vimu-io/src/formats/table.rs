@@ -54,11 +54,11 @@ fn deg() -> AngleUnit {
     AngleUnit::Deg
 }
 
-fn auto() -> Delimiter {
+pub(crate) fn auto() -> Delimiter {
     Delimiter::Auto
 }
 
-fn one() -> f64 {
+pub(crate) fn one() -> f64 {
     1.0
 }
 
@@ -89,9 +89,9 @@ impl TextTableSpec {
         self.columns.split(',').map(str::trim).collect()
     }
 
-    /// Field index of each of `wanted` (None where absent), after checking that every name is
-    /// one of `known` and none repeats.
-    fn index(&self, known: &[&str], wanted: &[&str]) -> Result<Vec<Option<usize>>> {
+    /// The column map checked against `known` names (each known, none twice, a `week` column
+    /// exactly with `week-sow` time) and the time unit.
+    fn columns(&self, known: &[&str]) -> Result<Columns<'_>> {
         let names = self.names();
         for (i, n) in names.iter().enumerate() {
             if *n != "_" && !known.contains(n) {
@@ -120,7 +120,7 @@ impl TextTableSpec {
                 self.time_unit_s
             )));
         }
-        Ok(wanted.iter().map(|w| names.iter().position(|n| n == w)).collect())
+        Ok(Columns(names))
     }
 
     fn angle(&self, v: f64) -> f64 {
@@ -175,6 +175,16 @@ fn rows(
     Ok(out)
 }
 
+/// A checked column map.
+struct Columns<'a>(Vec<&'a str>);
+
+impl Columns<'_> {
+    /// The field index of column `name`, where the map has it.
+    fn at(&self, name: &str) -> Option<usize> {
+        self.0.iter().position(|n| *n == name)
+    }
+}
+
 const COMMON: [&str; 5] = ["t", "week", "lat", "lon", "h"];
 
 fn required(idx: &[Option<usize>], names: &[&str], what: &str, spec: &TextTableSpec) -> Result<Vec<usize>> {
@@ -198,8 +208,8 @@ pub fn read_text_gnss(
         &["std_n", "std_e", "std_u", "std_d", "std", "q", "ns"],
     ]
     .concat();
-    let at = spec.index(&known, &known)?;
-    let pos = |n: &str| known.iter().position(|k| *k == n).and_then(|i| at[i]);
+    let cols = spec.columns(&known)?;
+    let pos = |n: &str| cols.at(n);
     let std_u = pos("std_u").or(pos("std_d"));
     let stds = match (pos("std_n"), pos("std_e"), std_u, pos("std")) {
         (Some(n), Some(e), Some(u), None) => [n, e, u],
@@ -275,8 +285,8 @@ pub fn read_text_truth(
         ],
     ]
     .concat();
-    let at = spec.index(&known, &known)?;
-    let pos = |n: &str| known.iter().position(|k| *k == n).and_then(|i| at[i]);
+    let cols = spec.columns(&known)?;
+    let pos = |n: &str| cols.at(n);
     let headings: Vec<&str> = ["yaw", "yaw_ccw", "yaw_ccw_east"]
         .into_iter()
         .filter(|n| pos(n).is_some())
