@@ -293,3 +293,98 @@ fn a_recording_with_truth_file_is_scored_and_print_config_is_a_valid_config() {
     vimu_nav::pipeline::RecordingConfig::load(&printed).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Forward speed of the truth (vehicle point) every 0.1 s, 1 % fast.
+fn odometer_file(seq: &Path) -> PathBuf {
+    let truth = vimu_io::read_truth(seq.join("truth.csv")).unwrap();
+    let samples: Vec<vimu_io::OdometerSample> = truth
+        .iter()
+        .step_by(10)
+        .map(|s| {
+            let c = vimu_core::Euler::new(s.roll, s.pitch, s.yaw).to_quat();
+            vimu_io::OdometerSample {
+                t: s.t,
+                speed: 1.01 * (c.inverse() * s.vel_ned).x,
+            }
+        })
+        .collect();
+    let p = seq.join("odometer.csv");
+    vimu_io::sequence::write_odometer(&p, &samples).unwrap();
+    p
+}
+
+#[test]
+fn vehicle_constraints_run_from_a_sequence_and_a_config_and_say_what_they_need() {
+    let dir = tmp("vehicle");
+    let seq = dir.join("seq");
+    std::fs::create_dir_all(&seq).unwrap();
+    sequence(&seq, 0.0);
+    let nav = |extra: &[&str], out: &str| {
+        let mut a = vec!["nav", "--sequence", seq.to_str().unwrap(), "--imu", "lowcost", "--out"];
+        let out = dir.join(out);
+        let out_s = out.to_str().unwrap().to_string();
+        a.push(&out_s);
+        a.extend(extra);
+        (vimu(&a), out)
+    };
+    // Without an odometer in meta.toml: --odometer says where it comes from.
+    let (o, _) = nav(&["--odometer"], "no-odo");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--odometer needs wheel speeds"), "{err}");
+    let (o, _) = nav(&["--nhc", "--solver", "smoother"], "smoother");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("options of the ekf and ekf-rts solvers"), "{err}");
+
+    odometer_file(&seq);
+    let mut meta = Sequence::open(&seq).unwrap().meta;
+    meta.odometer = Some(vimu_io::OdometerEntry {
+        file: "odometer.csv".into(),
+        lever_arm_m: [0.0; 3],
+        std_m_s: Some(0.02),
+    });
+    Sequence::write_meta(&seq, &meta).unwrap();
+    let (o, out) = nav(
+        &["--nhc", "--zupt", "--odometer", "--solver", "ekf-rts", "--outage-every", "30", "--outage-length", "10"],
+        "seq-odo",
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run["vehicle_constraints"], "nhc+zupt+odometer", "{run}");
+    // Every 0.2 s for 60 s (the drive never stops).
+    assert!(run["constraint_updates"]["nhc"].as_u64().unwrap() >= 290, "{run}");
+    assert_eq!(run["constraint_updates"]["zupt"], 0, "{run}");
+    let k = run["odometer_scale_factor"].as_f64().unwrap();
+    assert!((k - 0.01).abs() < 2e-3, "odometer scale factor {k}");
+
+    // The same odometer through --config, its file relative to the configuration.
+    let cfg = seq.join("rec.toml");
+    std::fs::write(
+        &cfg,
+        "[imu]\nformat = \"vimu\"\nmounting_rpy_deg = \"forward-right-down\"\nrate_hz = 100.0\n\
+         [gnss]\nformat = \"vimu\"\nantenna_lever_arm_m = [0.3, 0.0, -1.0]\n[truth]\nformat = \"vimu\"\n\
+         [odometer]\nfile = \"odometer.csv\"\nstd_m_s = 0.02\n",
+    )
+    .unwrap();
+    let out = dir.join("cfg-odo");
+    let o = vimu(&[
+        "nav",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--imu",
+        seq.join("imu_lowcost.csv").to_str().unwrap(),
+        "--gnss",
+        seq.join("gnss.csv").to_str().unwrap(),
+        "--truth",
+        seq.join("truth.csv").to_str().unwrap(),
+        "--odometer",
+        "--nhc",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert!((run["odometer_scale_factor"].as_f64().unwrap() - 0.01).abs() < 2e-3, "{run}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

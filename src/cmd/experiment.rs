@@ -183,7 +183,15 @@ fn airborne(a: AirborneArgs) -> Result<()> {
             (imu.to_string(), None)
         };
         st.stage(&format!("nav {name}"), || {
-            nav(&seq, &imu_arg, told, "ekf", model_kind, "batch", &out)
+            let r = super::paper::NavRun {
+                imu: &imu_arg,
+                geometry: told,
+                solver: "ekf",
+                error_model: model_kind,
+                smoother_mode: "batch",
+                constraints: &[],
+            };
+            nav(&seq, &r, &out)
         })?;
     }
 

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use vimu_io::ImuRole;
 use vimu_nav::pipeline::{
-    ImuChoice, InitMode, RecordingConfig, RunSpec, Solver, eval_solutions, load_profile, load_truth,
+    ImuChoice, InitMode, RecordingConfig, RunSpec, Solver, VehicleOptions, eval_solutions, load_profile, load_truth,
     scenario_from_files, scenario_from_sequence_as, write_outputs,
 };
 use vimu_nav::recording::HeadingOffsetSetting;
@@ -63,6 +63,17 @@ pub struct Args {
     /// Also use GNSS velocities (EKF).
     #[arg(long)]
     gnss_velocity: bool,
+    /// Non-holonomic constraints (EKF, EKF-RTS): no lateral or vertical velocity at the rear
+    /// axle (the odometer's point, or `[vehicle] nhc_point_m`).
+    #[arg(long)]
+    nhc: bool,
+    /// Zero-velocity and zero-rate updates at stops detected from the IMU (EKF, EKF-RTS).
+    #[arg(long)]
+    zupt: bool,
+    /// The wheel odometer of the sequence (`[odometer]` in meta.toml) or of --config, with its
+    /// scale factor estimated (EKF, EKF-RTS).
+    #[arg(long)]
+    odometer: bool,
     /// GTSAM solver: batch (Levenberg-Marquardt) or isam2.
     #[arg(long, default_value = "batch")]
     smoother_mode: String,
@@ -189,6 +200,11 @@ pub fn run(a: Args) -> Result<()> {
             "coriolis" => EarthHandling::Coriolis,
             s => bail!("--earth {s:?}: use compensated or coriolis"),
         },
+        vehicle: VehicleOptions {
+            nhc: a.nhc,
+            zupt: a.zupt,
+            odometer: a.odometer,
+        },
     };
     let r = vimu_nav::pipeline::run(&scn, &spec)?;
     let manifest = [
@@ -199,6 +215,7 @@ pub fn run(a: Args) -> Result<()> {
         ("geometry", a.geometry.clone().unwrap_or_else(|| "own".into())),
         ("heading_offset", heading_note.unwrap_or_else(|| "none".into())),
         ("outage", format!("{:?}", spec.outage)),
+        ("vehicle_constraints", spec.vehicle.label()),
         ("version", env!("CARGO_PKG_VERSION").to_string()),
     ];
     write_outputs(&out, &scn, &r, &manifest)?;
@@ -208,6 +225,14 @@ pub fn run(a: Args) -> Result<()> {
         r.gnss_used,
         r.seconds
     );
+    if spec.vehicle != VehicleOptions::default() {
+        let [n, z, o] = r.constraint_updates;
+        print!("constraint updates: NHC {n}, ZUPT {z}, odometer {o}");
+        match r.odometer_scale {
+            Some(k) => println!(", odometer scale factor {:.4} %", k * 100.0),
+            None => println!(),
+        }
+    }
     if let Some(s) = &r.stats {
         println!(
             "RMS E {:.3} N {:.3} U {:.3} m, yaw {:.3} pitch {:.3} roll {:.3} deg",
@@ -244,6 +269,7 @@ fn estimate_heading(
         use_gnss_velocity,
         smoother_mode: SolveMode::Batch,
         earth: EarthHandling::Compensated,
+        vehicle: Default::default(),
     };
     let r = vimu_nav::pipeline::run(&scn, &first)?;
     let h = vimu_nav::heading::heading_offset(&r.solution, 5.0, 3f64.to_radians()).context(

@@ -166,18 +166,33 @@ pub(crate) fn virtual_geometry(g: Geometry) -> Option<&'static str> {
     }
 }
 
-/// `vimu nav` of a sequence; `imu` is a role or a virtual IMU file, `geometry` the IMU whose
-/// mounting and lever arm the filter is told (default: the processed IMU's own).
-pub(crate) fn nav(
-    seq: &Path,
-    imu: &str,
-    geometry: Option<&str>,
-    solver: &str,
-    error_model: &str,
-    smoother_mode: &str,
-    out: &Path,
-) -> Result<()> {
-    let geometry: Vec<&str> = geometry.map(|g| vec!["--geometry", g]).unwrap_or_default();
+/// One `vimu nav` run of a sequence.
+pub(crate) struct NavRun<'a> {
+    /// A role or a virtual IMU file.
+    pub imu: &'a str,
+    /// The IMU whose mounting and lever arm the filter is told (default: the processed IMU's own).
+    pub geometry: Option<&'a str>,
+    pub solver: &'a str,
+    pub error_model: &'a str,
+    pub smoother_mode: &'a str,
+    /// Vehicle constraints (nhc, zupt, odometer), applied where the solver is an EKF.
+    pub constraints: &'a [String],
+}
+
+pub(crate) fn nav(seq: &Path, r: &NavRun, out: &Path) -> Result<()> {
+    let NavRun {
+        imu,
+        geometry,
+        solver,
+        error_model,
+        smoother_mode,
+        constraints,
+    } = *r;
+    let mut geometry: Vec<&str> = geometry.map(|g| vec!["--geometry", g]).unwrap_or_default();
+    let flags: Vec<String> = constraints.iter().map(|c| format!("--{c}")).collect();
+    if solver == "ekf" || solver == "ekf-rts" {
+        geometry.extend(flags.iter().map(String::as_str));
+    }
     vimu(
         &[
             &[
@@ -394,11 +409,14 @@ pub fn run(a: Args) -> Result<()> {
             st.stage(&format!("nav {key}"), || {
                 nav(
                     &test,
-                    &imu_arg,
-                    told,
-                    solver,
-                    model_kind,
-                    &cfg.nav.smoother_mode,
+                    &NavRun {
+                        imu: &imu_arg,
+                        geometry: told,
+                        solver,
+                        error_model: model_kind,
+                        smoother_mode: &cfg.nav.smoother_mode,
+                        constraints: &cfg.nav.constraints,
+                    },
                     &out,
                 )
             })?;
@@ -577,6 +595,14 @@ fn gather(
          error it did not navigate better than raw (docs/model.md, the slow-error sweep).",
         if slow_on { "on" } else { "off" }
     ));
+    notes.push(if cfg.nav.constraints.is_empty() {
+        "Vehicle constraints ([nav] constraints): none; every solver navigates on GNSS alone.".to_string()
+    } else {
+        format!(
+            "Vehicle constraints ([nav] constraints): {} in the EKF rows (ekf, ekf-rts); the other solvers have none.",
+            cfg.nav.constraints.join(" + ")
+        )
+    });
     notes.push(
         "Same seed, same machine: the same tables. Another machine may differ in the last digits of the \
          model's numbers (libtorch's CPU kernels and thread count change float summation order); the \

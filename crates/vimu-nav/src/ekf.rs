@@ -35,12 +35,17 @@ use vimu_core::earth::{earth_rate_ned, normal_gravity, radii, transport_rate_ned
 use vimu_core::{Geodetic, IncrementSample, NavState, mechanize_step};
 use vimu_io::GnssFix;
 
+use crate::constraints::{Constraints, Odometer, StaticDetector, point_velocity};
 use crate::input::{InitialState, in_outage};
 use crate::solution::{NavSample, SampleStd};
 use crate::{ImuStochastic, NavError};
 
-pub type Mat21 = SMatrix<f64, 21, 21>;
-pub type Vec21 = SVector<f64, 21>;
+/// The error state of `N` components: the 21 below, and the odometer scale factor as the 22nd
+/// when an odometer is used.
+pub type MatN<const N: usize> = SMatrix<f64, N, N>;
+pub type VecN<const N: usize> = SVector<f64, N>;
+pub type Mat21 = MatN<21>;
+pub type Vec21 = VecN<21>;
 /// Position, velocity, attitude block of the covariance.
 pub type Mat9 = SMatrix<f64, 9, 9>;
 
@@ -51,6 +56,8 @@ const BG: usize = 9;
 const BA: usize = 12;
 const SG: usize = 15;
 const SA: usize = 18;
+/// The odometer scale factor (`k = k̂ + δk`), in the 22-state filter.
+const OD: usize = 21;
 
 /// Current IMU error estimates, SI.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -72,7 +79,7 @@ impl ImuErrors {
         }
     }
 
-    fn correct(&mut self, dx: &Vec21) {
+    fn correct<const N: usize>(&mut self, dx: &VecN<N>) {
         self.gyro_bias += dx.fixed_rows::<3>(BG);
         self.accel_bias += dx.fixed_rows::<3>(BA);
         self.gyro_scale += dx.fixed_rows::<3>(SG);
@@ -97,6 +104,8 @@ pub struct EkfConfig {
     /// Record the position-velocity-attitude covariance at least this often (s), for
     /// consistency checks; `None`: not recorded.
     pub record_cov_every_s: Option<f64>,
+    /// Land-vehicle constraints (NHC, ZUPT, odometer).
+    pub constraints: Constraints,
 }
 
 impl EkfConfig {
@@ -109,6 +118,7 @@ impl EkfConfig {
             smooth: false,
             checkpoint_interval_s: 1.0,
             record_cov_every_s: None,
+            constraints: Constraints::default(),
         }
     }
 }
@@ -128,14 +138,18 @@ pub struct EkfOutput {
     pub covariances: Vec<(f64, Mat9)>,
     /// Normalized innovation squared of each position update (3 degrees of freedom each).
     pub nis: Vec<f64>,
+    /// Updates of each constraint: NHC, ZUPT (with ZARU), odometer.
+    pub constraint_updates: [usize; 3],
+    /// The odometer scale factor at the end (forward filter), where an odometer was used.
+    pub odometer_scale: Option<f64>,
 }
 
-struct Checkpoint {
+struct Checkpoint<const N: usize> {
     idx: usize,
-    p_minus: Mat21,
-    p_plus: Mat21,
-    phi: Mat21,
-    dx: Vec21,
+    p_minus: MatN<N>,
+    p_plus: MatN<N>,
+    phi: MatN<N>,
+    dx: VecN<N>,
 }
 
 fn dr_matrix(pos: &Geodetic) -> Vector3<f64> {
@@ -148,7 +162,7 @@ fn dr_matrix(pos: &Geodetic) -> Vector3<f64> {
 }
 
 /// Applies a correction to the navigation state (`r = r̂ - δr` etc.).
-fn correct_state(s: &mut NavState, dx: &Vec21) {
+fn correct_state<const N: usize>(s: &mut NavState, dx: &VecN<N>) {
     let d = dr_matrix(&s.pos);
     s.pos.lat -= dx[P] / d.x;
     s.pos.lon -= dx[P + 1] / d.y;
@@ -159,8 +173,8 @@ fn correct_state(s: &mut NavState, dx: &Vec21) {
 }
 
 /// The KF-GINS continuous-time error dynamics at `s` with compensated rates `w`, `f` (body).
-fn system_matrix(s: &NavState, w: &Vector3<f64>, f: &Vector3<f64>, m: &ImuStochastic) -> Mat21 {
-    let mut fm = Mat21::zeros();
+fn system_matrix<const N: usize>(s: &NavState, w: &Vector3<f64>, f: &Vector3<f64>, m: &ImuStochastic) -> MatN<N> {
+    let mut fm = MatN::<N>::zeros();
     let r = radii(s.pos.lat);
     let (rmh, rnh) = (r.meridian + s.pos.h, r.prime_vertical + s.pos.h);
     let (lat, v) = (s.pos.lat, s.vel_ned);
@@ -231,9 +245,9 @@ fn system_matrix(s: &NavState, w: &Vector3<f64>, f: &Vector3<f64>, m: &ImuStocha
 }
 
 /// `G Q_c Gᵀ` of the KF-GINS noise model.
-fn process_noise(s: &NavState, m: &ImuStochastic) -> Mat21 {
+fn process_noise<const N: usize>(s: &NavState, m: &ImuStochastic) -> MatN<N> {
     let cbn = s.att.to_rotation_matrix().into_inner();
-    let mut q = Mat21::zeros();
+    let mut q = MatN::<N>::zeros();
     let vrw = Matrix3::from_diagonal(&m.accel.white.component_mul(&m.accel.white));
     let arw = Matrix3::from_diagonal(&m.gyro.white.component_mul(&m.gyro.white));
     q.fixed_view_mut::<3, 3>(V, V)
@@ -250,8 +264,8 @@ fn process_noise(s: &NavState, m: &ImuStochastic) -> Mat21 {
     q
 }
 
-fn initial_covariance(init: &InitialState, m: &ImuStochastic) -> Mat21 {
-    let mut p = Mat21::zeros();
+fn initial_covariance<const N: usize>(init: &InitialState, m: &ImuStochastic) -> MatN<N> {
+    let mut p = MatN::<N>::zeros();
     for i in 0..3 {
         p[(P + i, P + i)] = init.std_pos[i].powi(2);
         p[(V + i, V + i)] = init.std_vel[i].powi(2);
@@ -264,38 +278,56 @@ fn initial_covariance(init: &InitialState, m: &ImuStochastic) -> Mat21 {
     p
 }
 
-fn sample_std(p: &Mat21, att: &UnitQuaternion<f64>) -> SampleStd {
+fn sample_std<const N: usize>(p: &MatN<N>, att: &UnitQuaternion<f64>) -> SampleStd {
     SampleStd::from_covariance(&p.fixed_view::<9, 9>(0, 0).into_owned(), att)
 }
 
 /// The filter proper, as KF-GINS's engine: the nominal navigation state, the running IMU error
-/// estimates and the error-state covariance, with the prediction and the measurement update.
-struct Engine<'m> {
+/// estimates (and the odometer scale factor) and the error-state covariance, with the
+/// prediction and the measurement update.
+struct Engine<'m, const N: usize> {
     model: &'m ImuStochastic,
     state: NavState,
     errs: ImuErrors,
-    p: Mat21,
+    /// Odometer scale factor estimate (22-state filter).
+    odo_scale: f64,
+    /// Its random-walk density squared, 1/s.
+    odo_q: f64,
+    p: MatN<N>,
 }
 
-impl<'m> Engine<'m> {
-    fn new(init: &InitialState, model: &'m ImuStochastic) -> Self {
+impl<'m, const N: usize> Engine<'m, N> {
+    fn new(init: &InitialState, model: &'m ImuStochastic, odometer: Option<&Odometer>) -> Self {
+        let mut p = initial_covariance::<N>(init, model);
+        let mut odo_q = 0.0;
+        if N > OD
+            && let Some(o) = odometer
+        {
+            p[(OD, OD)] = o.scale_std * o.scale_std;
+            odo_q = o.scale_rw * o.scale_rw;
+        }
         Engine {
             model,
             state: init.state,
             errs: init.imu_errors,
-            p: initial_covariance(init, model),
+            odo_scale: 0.0,
+            odo_q,
+            p,
         }
     }
 
     /// Propagates over the compensated increment `cur` (its interval `cur.dt`, after the
     /// compensated increment `prev`): the covariance with `Φ = I + F Δt` and `Q_d` at the state
     /// before the step, then the nominal state by the two-sample mechanization. Returns `Φ`.
-    fn predict(&mut self, prev: &IncrementSample, cur: &IncrementSample) -> Result<Mat21, NavError> {
+    fn predict(&mut self, prev: &IncrementSample, cur: &IncrementSample) -> Result<MatN<N>, NavError> {
         let dt = cur.dt;
         let (w, f) = (cur.dtheta / dt, cur.dvel / dt);
-        let fm = system_matrix(&self.state, &w, &f, self.model);
-        let phi = Mat21::identity() + fm * dt;
-        let qc = process_noise(&self.state, self.model) * dt;
+        let fm = system_matrix::<N>(&self.state, &w, &f, self.model);
+        let phi = MatN::<N>::identity() + fm * dt;
+        let mut qc = process_noise::<N>(&self.state, self.model) * dt;
+        if N > OD {
+            qc[(OD, OD)] = self.odo_q * dt;
+        }
         let qd = (phi * qc * phi.transpose() + qc) * 0.5;
         self.p = phi * self.p * phi.transpose() + qd;
         self.state =
@@ -306,33 +338,36 @@ impl<'m> Engine<'m> {
     /// The measurement update for `z = H δx + ν`, `ν ~ N(0, R)`, in Joseph form, then the
     /// closed-loop feedback of the correction into the state and the IMU errors (the error
     /// state resets to zero). Returns the correction and the normalized innovation squared.
-    fn update<const N: usize>(
+    fn update<const M: usize>(
         &mut self,
-        z: &SVector<f64, N>,
-        h: &SMatrix<f64, N, 21>,
-        r: &SMatrix<f64, N, N>,
-    ) -> Result<(Vec21, f64), NavError> {
+        z: &SVector<f64, M>,
+        h: &SMatrix<f64, M, N>,
+        r: &SMatrix<f64, M, M>,
+    ) -> Result<(VecN<N>, f64), NavError> {
         let s = h * self.p * h.transpose() + r;
         let s_inv = s
             .try_inverse()
             .ok_or_else(|| NavError::Numerical("innovation covariance is singular".into()))?;
         let k = self.p * h.transpose() * s_inv;
-        let ikh = Mat21::identity() - k * h;
+        let ikh = MatN::<N>::identity() - k * h;
         self.p = ikh * self.p * ikh.transpose() + k * r * k.transpose();
         self.p = (self.p + self.p.transpose()) * 0.5;
         let (dx, nis) = (k * z, (z.transpose() * s_inv * z)[0]);
         correct_state(&mut self.state, &dx);
         self.errs.correct(&dx);
+        if N > OD {
+            self.odo_scale += dx[OD];
+        }
         Ok((dx, nis))
     }
 }
 
 /// A measurement `(z, H, R)` of dimension 3.
-type Measurement3 = (Vector3<f64>, SMatrix<f64, 3, 21>, Matrix3<f64>);
+type Measurement3<const N: usize> = (Vector3<f64>, SMatrix<f64, 3, N>, Matrix3<f64>);
 
 /// GNSS position: the IMU position moved to the antenna and back to the fix's time, minus the
 /// fix (NED m); `H = [I, 0, (Ĉ l)×, 0...]`, `R` from the fix's reported deviations.
-fn position_measurement(s: &NavState, fix: &GnssFix, lever: &Vector3<f64>) -> Measurement3 {
+fn position_measurement<const N: usize>(s: &NavState, fix: &GnssFix, lever: &Vector3<f64>) -> Measurement3<N> {
     let cbn = s.att.to_rotation_matrix().into_inner();
     let cl = cbn * lever;
     let lag = s.t - fix.t;
@@ -343,7 +378,7 @@ fn position_measurement(s: &NavState, fix: &GnssFix, lever: &Vector3<f64>) -> Me
         (s.pos.h - fix.h) * d.z,
     );
     let z = dpos + cl - s.vel_ned * lag;
-    let mut h = SMatrix::<f64, 3, 21>::zeros();
+    let mut h = SMatrix::<f64, 3, N>::zeros();
     h.fixed_view_mut::<3, 3>(0, P).copy_from(&Matrix3::identity());
     h.fixed_view_mut::<3, 3>(0, A).copy_from(&skew(&cl));
     let r = Matrix3::from_diagonal(&fix.std_ned.component_mul(&fix.std_ned));
@@ -352,17 +387,17 @@ fn position_measurement(s: &NavState, fix: &GnssFix, lever: &Vector3<f64>) -> Me
 
 /// GNSS velocity `vg` (deviations `sv`): the IMU velocity moved to the antenna with the body
 /// rate `w`, minus the fix's; `H = [0, I, (Ĉ (ω × l))×, 0...]`.
-fn velocity_measurement(
+fn velocity_measurement<const N: usize>(
     s: &NavState,
     w: &Vector3<f64>,
     lever: &Vector3<f64>,
     vg: &Vector3<f64>,
     sv: &Vector3<f64>,
-) -> Measurement3 {
+) -> Measurement3<N> {
     let cbn = s.att.to_rotation_matrix().into_inner();
     let vl = cbn * w.cross(lever);
     let z = s.vel_ned + vl - vg;
-    let mut h = SMatrix::<f64, 3, 21>::zeros();
+    let mut h = SMatrix::<f64, 3, N>::zeros();
     h.fixed_view_mut::<3, 3>(0, V).copy_from(&Matrix3::identity());
     h.fixed_view_mut::<3, 3>(0, A).copy_from(&skew(&vl));
     let r = Matrix3::from_diagonal(&sv.component_mul(sv));
@@ -371,19 +406,19 @@ fn velocity_measurement(
 
 /// Uses one GNSS fix unless an outage withholds it: the position update, then the velocity
 /// update where configured and the fix has a velocity; adds the corrections to `dx_total`.
-fn use_fix(
-    ekf: &mut Engine,
+fn use_fix<const N: usize>(
+    ekf: &mut Engine<N>,
     fix: &GnssFix,
     w: &Vector3<f64>,
     cfg: &EkfConfig,
     out: &mut EkfOutput,
-    dx_total: &mut Vec21,
+    dx_total: &mut VecN<N>,
 ) -> Result<(), NavError> {
     if in_outage(fix.t, &cfg.outages) {
         out.withheld += 1;
         return Ok(());
     }
-    let (z, h, r) = position_measurement(&ekf.state, fix, &cfg.lever_arm);
+    let (z, h, r) = position_measurement::<N>(&ekf.state, fix, &cfg.lever_arm);
     let (dx, nis) = ekf.update(&z, &h, &r)?;
     out.nis.push(nis);
     *dx_total += dx;
@@ -391,7 +426,7 @@ fn use_fix(
     if cfg.use_gnss_velocity
         && let (Some(vg), Some(sv)) = (fix.vel_ned, fix.std_vel)
     {
-        let (z, h, r) = velocity_measurement(&ekf.state, w, &cfg.lever_arm, &vg, &sv);
+        let (z, h, r) = velocity_measurement::<N>(&ekf.state, w, &cfg.lever_arm, &vg, &sv);
         let (dx, _) = ekf.update(&z, &h, &r)?;
         *dx_total += dx;
         out.updates += 1;
@@ -399,21 +434,133 @@ fn use_fix(
     Ok(())
 }
 
+/// The body-frame velocity of the point `l` (from the IMU) and its `H` rows over the state,
+/// at the compensated gyro rate `w_ib`.
+fn point_rows<const N: usize>(s: &NavState, w_ib: &Vector3<f64>, l: &Vector3<f64>) -> (Vector3<f64>, SMatrix<f64, 3, N>) {
+    let cbn = s.att.to_rotation_matrix().into_inner();
+    let w_in = earth_rate_ned(s.pos.lat) + transport_rate_ned(&s.pos, &s.vel_ned);
+    let w_nb = w_ib - cbn.transpose() * w_in;
+    let pv = point_velocity(&cbn, &s.vel_ned, &w_nb, w_ib, l);
+    let mut h = SMatrix::<f64, 3, N>::zeros();
+    h.fixed_view_mut::<3, 3>(0, V).copy_from(&pv.d_vel);
+    h.fixed_view_mut::<3, 3>(0, A).copy_from(&pv.d_att);
+    h.fixed_view_mut::<3, 3>(0, BG).copy_from(&pv.d_bg);
+    h.fixed_view_mut::<3, 3>(0, SG).copy_from(&pv.d_sg);
+    (pv.value, h)
+}
+
+/// The vehicle constraints at one IMU step (compensated rate `w_ib`, specific force `f`):
+/// the detector sees every step; updates follow at most every `interval_s`. Adds the
+/// corrections to `dx_total`; returns whether an update was made.
+struct ConstraintRunner<'c> {
+    c: &'c Constraints,
+    detector: Option<StaticDetector>,
+    last_t: f64,
+    last_zaru_t: f64,
+}
+
+impl<'c> ConstraintRunner<'c> {
+    fn new(c: &'c Constraints, dt: f64) -> Self {
+        ConstraintRunner {
+            c,
+            detector: c.zupt.as_ref().map(|z| StaticDetector::new(z.window_s, dt)),
+            last_t: f64::NEG_INFINITY,
+            last_zaru_t: f64::NEG_INFINITY,
+        }
+    }
+
+    fn step<const N: usize>(
+        &mut self,
+        ekf: &mut Engine<N>,
+        w_ib: &Vector3<f64>,
+        f: &Vector3<f64>,
+        out: &mut EkfOutput,
+        dx_total: &mut VecN<N>,
+    ) -> Result<bool, NavError> {
+        if let Some(d) = &mut self.detector {
+            d.push(w_ib + ekf.errs.gyro_bias, *f);
+        }
+        let t = ekf.state.t;
+        if t - self.last_t < self.c.interval_s - 1e-9 {
+            return Ok(false);
+        }
+        self.last_t = t;
+        let odo = self
+            .c
+            .odometer
+            .as_ref()
+            .and_then(|o| o.speed_at(t).map(|u| (o, u)));
+        // A stop: the IMU quiet, the estimated speed (and the odometer's) low.
+        if let (Some(z), Some(d)) = (&self.c.zupt, &self.detector)
+            && ekf.state.vel_ned.norm() < z.max_speed
+            && odo.is_none_or(|(_, u)| u.abs() < z.max_speed)
+            && d.static_rate(z, &ekf.errs.gyro_bias).is_some()
+        {
+            let mut h = SMatrix::<f64, 3, N>::zeros();
+            h.fixed_view_mut::<3, 3>(0, V).copy_from(&Matrix3::identity());
+            let r = Matrix3::from_diagonal_element(z.vel_std * z.vel_std);
+            let v = ekf.state.vel_ned;
+            let (dx, _) = ekf.update(&v, &h, &r)?;
+            *dx_total += dx;
+            // The zero rate once per window: windows that overlap would reuse their noise.
+            if let Some(rs) = z.rate_std
+                && t - self.last_zaru_t >= z.window_s - 1e-9
+                && let Some(mean_w) = d.static_rate(z, &ekf.errs.gyro_bias)
+            {
+                self.last_zaru_t = t;
+                let cnb = ekf.state.att.to_rotation_matrix().into_inner().transpose();
+                let wie = earth_rate_ned(ekf.state.pos.lat);
+                let zr = mean_w - cnb * wie;
+                let mut h = SMatrix::<f64, 3, N>::zeros();
+                h.fixed_view_mut::<3, 3>(0, BG).copy_from(&Matrix3::identity());
+                h.fixed_view_mut::<3, 3>(0, A).copy_from(&(cnb * skew(&wie)));
+                let (dx, _) = ekf.update(&zr, &h, &Matrix3::from_diagonal_element(rs * rs))?;
+                *dx_total += dx;
+            }
+            out.constraint_updates[1] += 1;
+            return Ok(true);
+        }
+        if let Some(n) = &self.c.nhc {
+            let (v, h3) = point_rows::<N>(&ekf.state, w_ib, &n.point);
+            let z = nalgebra::Vector2::new(v.y, v.z);
+            let h: SMatrix<f64, 2, N> = h3.fixed_rows::<2>(1).into_owned();
+            let r = nalgebra::Matrix2::new(n.std[0] * n.std[0], 0.0, 0.0, n.std[1] * n.std[1]);
+            let (dx, _) = ekf.update(&z, &h, &r)?;
+            *dx_total += dx;
+            out.constraint_updates[0] += 1;
+        }
+        if let Some((o, u)) = odo {
+            let (v, h3) = point_rows::<N>(&ekf.state, w_ib, &o.point);
+            let k = if N > OD { ekf.odo_scale } else { 0.0 };
+            let z = nalgebra::Vector1::new((1.0 + k) * v.x - u);
+            let mut h: SMatrix<f64, 1, N> = h3.fixed_rows::<1>(0) * (1.0 + k);
+            if N > OD {
+                h[(0, OD)] = -v.x;
+            }
+            let r = nalgebra::Matrix1::new(o.std * o.std);
+            let (dx, _) = ekf.update(&z, &h, &r)?;
+            *dx_total += dx;
+            out.constraint_updates[2] += 1;
+        }
+        Ok(self.c.nhc.is_some() || odo.is_some())
+    }
+}
+
 /// What the forward pass keeps beside the filter: the solution and update statistics
 /// ([`EkfOutput`]), the recorded covariances and the smoother's checkpoints.
-struct Recorder<'c> {
+struct Recorder<'c, const N: usize> {
     cfg: &'c EkfConfig,
     out: EkfOutput,
-    cps: Vec<Checkpoint>,
+    cps: Vec<Checkpoint<N>>,
     /// Transition since the last checkpoint.
-    phi_acc: Mat21,
+    phi_acc: MatN<N>,
     last_cp_t: f64,
     last_cov_t: f64,
 }
 
-impl<'c> Recorder<'c> {
+impl<'c, const N: usize> Recorder<'c, N> {
     /// Starts with the initial sample (and checkpoint); room for `capacity` samples.
-    fn new(cfg: &'c EkfConfig, ekf: &Engine, capacity: usize) -> Self {
+    fn new(cfg: &'c EkfConfig, ekf: &Engine<N>, capacity: usize) -> Self {
         let mut samples = Vec::with_capacity(capacity);
         samples.push(NavSample::from_state(
             &ekf.state,
@@ -425,8 +572,8 @@ impl<'c> Recorder<'c> {
                 idx: 0,
                 p_minus: ekf.p,
                 p_plus: ekf.p,
-                phi: Mat21::identity(),
-                dx: Vec21::zeros(),
+                phi: MatN::<N>::identity(),
+                dx: VecN::<N>::zeros(),
             });
         }
         Recorder {
@@ -438,24 +585,27 @@ impl<'c> Recorder<'c> {
                 imu_errors: ekf.errs,
                 covariances: Vec::new(),
                 nis: Vec::new(),
+                constraint_updates: [0; 3],
+                odometer_scale: None,
             },
             cps,
-            phi_acc: Mat21::identity(),
+            phi_acc: MatN::<N>::identity(),
             last_cp_t: ekf.state.t,
             last_cov_t: f64::NEG_INFINITY,
         }
     }
 
     /// Accumulates one prediction's transition for the smoother.
-    fn transition(&mut self, phi: &Mat21) {
+    fn transition(&mut self, phi: &MatN<N>) {
         if self.cfg.smooth {
             self.phi_acc = phi * self.phi_acc;
         }
     }
 
     /// Records the state after one IMU step: `p_minus` the covariance before its updates,
-    /// `dx_total` their summed correction, `epoch` whether a GNSS epoch fell in the step.
-    fn step(&mut self, ekf: &Engine, p_minus: Mat21, dx_total: Vec21, epoch: bool) {
+    /// `dx_total` their summed correction, `epoch` whether an update (or a GNSS epoch) fell in
+    /// the step: the backward pass needs a checkpoint at each.
+    fn step(&mut self, ekf: &Engine<N>, p_minus: MatN<N>, dx_total: VecN<N>, epoch: bool) {
         let (state, p) = (&ekf.state, &ekf.p);
         self.out
             .samples
@@ -476,13 +626,13 @@ impl<'c> Recorder<'c> {
                 phi: self.phi_acc,
                 dx: dx_total,
             });
-            self.phi_acc = Mat21::identity();
+            self.phi_acc = MatN::<N>::identity();
             self.last_cp_t = state.t;
         }
     }
 
     /// The output: the RTS pass over the checkpoints when configured, the final IMU errors.
-    fn finish(mut self, ekf: Engine) -> Result<EkfOutput, NavError> {
+    fn finish(mut self, ekf: Engine<N>) -> Result<EkfOutput, NavError> {
         if self.cfg.smooth {
             let last = self.out.samples.len() - 1;
             if self.cps.last().is_some_and(|c| c.idx != last) {
@@ -491,20 +641,36 @@ impl<'c> Recorder<'c> {
                     p_minus: ekf.p,
                     p_plus: ekf.p,
                     phi: self.phi_acc,
-                    dx: Vec21::zeros(),
+                    dx: VecN::<N>::zeros(),
                 });
             }
             rts(&mut self.out.samples, &self.cps)?;
         }
         self.out.imu_errors = ekf.errs;
+        self.out.odometer_scale = (N > OD).then_some(ekf.odo_scale);
         Ok(self.out)
     }
 }
 
 /// Runs the filter from `init` over the IMU increments after `init.state.t` (vehicle body
-/// frame, sequence time scale) with the given fixes (antenna positions), then the RTS pass
-/// when configured.
+/// frame, sequence time scale) with the given fixes (antenna positions) and the configured
+/// vehicle constraints, then the RTS pass when configured. With an odometer the filter has
+/// 22 states (its scale factor), otherwise 21.
 pub fn run_ekf(
+    imu: &[IncrementSample],
+    gnss: &[GnssFix],
+    init: &InitialState,
+    cfg: &EkfConfig,
+) -> Result<EkfOutput, NavError> {
+    cfg.constraints.validate()?;
+    if cfg.constraints.odometer.is_some() {
+        run_n::<22>(imu, gnss, init, cfg)
+    } else {
+        run_n::<21>(imu, gnss, init, cfg)
+    }
+}
+
+fn run_n<const N: usize>(
     imu: &[IncrementSample],
     gnss: &[GnssFix],
     init: &InitialState,
@@ -517,26 +683,34 @@ pub fn run_ekf(
             init.state.t
         )));
     }
-    let mut ekf = Engine::new(init, &cfg.model);
+    let mut ekf = Engine::<N>::new(init, &cfg.model, cfg.constraints.odometer.as_ref());
     // The increment before the first step primes the coning and sculling terms (the first
     // one itself where there is none before it).
     let mut prev = ekf.errs.compensate(&imu[start.saturating_sub(1)]);
     let mut rec = Recorder::new(cfg, &ekf, imu.len() - start + 1);
+    let mut constraints = cfg
+        .constraints
+        .any()
+        .then(|| ConstraintRunner::new(&cfg.constraints, imu[start].dt));
     let mut gi = gnss.partition_point(|f| f.t <= init.state.t);
     for raw in &imu[start..] {
         let cur = ekf.errs.compensate(raw);
         let phi = ekf.predict(&prev, &cur)?;
         rec.transition(&phi);
         let w = cur.dtheta / cur.dt;
+        let f = cur.dvel / cur.dt;
         prev = cur;
 
         let p_minus = ekf.p;
-        let mut dx_total = Vec21::zeros();
+        let mut dx_total = VecN::<N>::zeros();
         let mut epoch = false;
         while gi < gnss.len() && gnss[gi].t <= ekf.state.t {
             epoch = true;
             use_fix(&mut ekf, &gnss[gi], &w, cfg, &mut rec.out, &mut dx_total)?;
             gi += 1;
+        }
+        if let Some(c) = &mut constraints {
+            epoch |= c.step(&mut ekf, &w, &f, &mut rec.out, &mut dx_total)?;
         }
         rec.step(&ekf, p_minus, dx_total, epoch);
     }
@@ -544,22 +718,27 @@ pub fn run_ekf(
 }
 
 /// The backward pass over the checkpoints; corrects `samples` in place.
-fn rts(samples: &mut [NavSample], cps: &[Checkpoint]) -> Result<(), NavError> {
+fn rts<const N: usize>(samples: &mut [NavSample], cps: &[Checkpoint<N>]) -> Result<(), NavError> {
     let n = cps.len();
-    let mut s = vec![Vec21::zeros(); n];
-    let mut ps = vec![Mat21::zeros(); n];
+    let mut s = vec![VecN::<N>::zeros(); n];
+    let mut ps = vec![MatN::<N>::zeros(); n];
     ps[n - 1] = cps[n - 1].p_plus;
     for c in (0..n - 1).rev() {
         let nx = &cps[c + 1];
         // Aᵀ = (P⁻)⁻¹ Φ P⁺, P⁻ symmetric positive definite.
         let rhs = nx.phi * cps[c].p_plus;
-        let at =
-            match nx.p_minus.cholesky() {
-                Some(ch) => ch.solve(&rhs),
-                None => nx.p_minus.lu().solve(&rhs).ok_or_else(|| {
-                    NavError::Numerical("smoother: predicted covariance is singular".into())
-                })?,
-            };
+        let at = match nx.p_minus.cholesky() {
+            Some(ch) => ch.solve(&rhs),
+            // Semi-definite (a state without uncertainty): the general solve, rare enough to
+            // take in dynamic storage.
+            None => {
+                let x = nalgebra::DMatrix::from_column_slice(N, N, nx.p_minus.as_slice())
+                    .lu()
+                    .solve(&nalgebra::DMatrix::from_column_slice(N, N, rhs.as_slice()))
+                    .ok_or_else(|| NavError::Numerical("smoother: predicted covariance is singular".into()))?;
+                MatN::<N>::from_column_slice(x.as_slice())
+            }
+        };
         let a = at.transpose();
         s[c] = a * (nx.dx + s[c + 1]);
         let pc = cps[c].p_plus + a * (ps[c + 1] - nx.p_minus) * at;
@@ -705,7 +884,7 @@ mod tests {
         };
         let (w, f) = (Vector3::new(0.05, -0.03, 0.2), Vector3::new(1.2, -0.6, -9.6));
         let m = ImuStochastic::simple(1e-4, 1e-3, 1e-4, 1e-3, 300.0, 1e-3);
-        let fm = system_matrix(&est, &w, &f, &m);
+        let fm = system_matrix::<21>(&est, &w, &f, &m);
         // Perturbation per error-state block: 100 m, 0.1 m/s, 1e-4 rad, 1e-5 rad/s, 1e-3 m/s²,
         // 1e-4, 1e-4; central differences in the perturbation and in time (h = 0.05 s).
         let eps = [100.0, 0.1, 1e-4, 1e-5, 1e-3, 1e-4, 1e-4];

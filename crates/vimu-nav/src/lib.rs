@@ -6,6 +6,7 @@
 //! * [`stochastic`]: the filter's IMU error model from a vimu-allan sensor profile.
 //! * [`ekf`]: the 21-state loosely coupled error-state EKF (KF-GINS class) with optional RTS
 //!   smoothing, and the pure INS.
+//! * [`constraints`]: NHC, ZUPT/ZARU and a wheel odometer (22nd state) for the EKF.
 //! * [`smoother`]: the factor-graph smoother on the real GTSAM 4.3 through [`graph`].
 //! * [`metrics`]: E/N/U and yaw/pitch/roll errors against truth, RMS / MAX / CEP95, the
 //!   improvement on the norm of three per-axis values (Table IV), CDFs, outage errors.
@@ -14,6 +15,7 @@
 //! * [`sim`]: simulated sequences from vimu-core's analytic trajectories, exact ideal
 //!   increments and vimu-allan error synthesis, for tests and benchmarks.
 
+pub mod constraints;
 pub mod ekf;
 pub mod graph;
 pub mod heading;
@@ -27,6 +29,7 @@ pub mod smoother;
 pub mod solution;
 pub mod stochastic;
 
+pub use constraints::{Constraints, Nhc, Odometer, OdometerSample, Zupt};
 pub use ekf::{EkfConfig, EkfOutput, ImuErrors, run_ekf, run_ins};
 pub use graph::{
     FactorGraphBackend, GraphEpoch, GraphError, GraphProblem, GraphSolution, ImuNoise, NavCovariance,

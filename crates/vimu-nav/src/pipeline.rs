@@ -23,6 +23,7 @@ use crate::plot::{Series, cdf_points, line_chart};
 pub use crate::recording::{RecordingConfig, scenario_from_files};
 use crate::smoother::{EarthHandling, SmootherConfig, run_smoother};
 use crate::solution::{NavSample, write_solution};
+use crate::constraints::{Constraints, Nhc, Odometer, OdometerSample, Zupt};
 use crate::{EkfConfig, ImuStochastic, NavError, PyGtsam, SolveMode, run_ekf, run_ins};
 
 /// Which solver.
@@ -66,6 +67,65 @@ pub struct Scenario {
     pub model: Option<ImuStochastic>,
     /// Minimum GNSS speed for a moving-start alignment, m/s.
     pub align_min_speed: f64,
+    /// The vehicle's point without lateral or vertical velocity (rear axle centre) relative
+    /// to the IMU, body frame, m: the configured NHC point, else the odometer's, else the
+    /// vehicle reference point.
+    pub axle_point: Vector3<f64>,
+    pub odometer: Option<WheelSpeeds>,
+}
+
+/// A wheel odometer's data.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WheelSpeeds {
+    /// On the GNSS time scale.
+    pub samples: Vec<OdometerSample>,
+    /// The point whose forward speed they are, from the IMU, body frame, m.
+    pub point: Vector3<f64>,
+    /// 1σ of a sample, m/s, where known.
+    pub std: Option<f64>,
+}
+
+/// The land-vehicle constraints of a run (EKF and EKF-RTS).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct VehicleOptions {
+    pub nhc: bool,
+    pub zupt: bool,
+    pub odometer: bool,
+}
+
+impl VehicleOptions {
+    /// `none`, or the constraints joined by `+` (`nhc+zupt+odometer`).
+    pub fn label(&self) -> String {
+        let on: Vec<&str> = [(self.nhc, "nhc"), (self.zupt, "zupt"), (self.odometer, "odometer")]
+            .iter()
+            .filter(|x| x.0)
+            .map(|x| x.1)
+            .collect();
+        if on.is_empty() { "none".into() } else { on.join("+") }
+    }
+
+    /// The filter's constraints for a scenario: the odometer needs the scenario's samples.
+    pub fn constraints(&self, s: &Scenario) -> Result<Constraints, NavError> {
+        let mut c = Constraints {
+            nhc: self.nhc.then(|| Nhc::at(s.axle_point)),
+            zupt: self.zupt.then(Zupt::default),
+            ..Constraints::default()
+        };
+        if self.odometer {
+            let w = s.odometer.as_ref().ok_or_else(|| {
+                NavError::Input(
+                    "--odometer needs wheel speeds: a sequence with [odometer] in meta.toml, or [odometer] file in --config"
+                        .into(),
+                )
+            })?;
+            let mut o = Odometer::new(w.samples.clone(), w.point);
+            if let Some(sd) = w.std {
+                o.std = sd;
+            }
+            c.odometer = Some(o);
+        }
+        Ok(c)
+    }
 }
 
 pub(crate) fn io(e: vimu_io::Error) -> NavError {
@@ -169,6 +229,14 @@ pub fn scenario_from_sequence_as(
         imu_from_point: Vector3::from(real.lever_arm_m) - point,
     });
     let p = prepare(imu, gnss, input)?;
+    let (axle_point, odometer) = match &seq.meta.odometer {
+        Some(o) => {
+            let point = Vector3::from(o.lever_arm_m) - imu_lever;
+            let samples = seq.read_odometer().map_err(io)?.unwrap_or_default();
+            (point, Some(WheelSpeeds { samples, point, std: o.std_m_s }))
+        }
+        None => (-imu_lever, None),
+    };
     Ok(Scenario {
         imu: p.imu,
         gnss: p.gnss,
@@ -179,6 +247,8 @@ pub fn scenario_from_sequence_as(
         repairs: p.repairs,
         model: None,
         align_min_speed: 3.0,
+        axle_point,
+        odometer,
     })
 }
 
@@ -218,6 +288,7 @@ pub struct RunSpec {
     pub use_gnss_velocity: bool,
     pub smoother_mode: SolveMode,
     pub earth: EarthHandling,
+    pub vehicle: VehicleOptions,
 }
 
 /// A finished run.
@@ -233,6 +304,10 @@ pub struct RunResult {
     pub errors: Option<ErrorSeries>,
     pub seconds: f64,
     pub gnss_used: usize,
+    /// Updates of NHC, ZUPT and the odometer (EKF).
+    pub constraint_updates: [usize; 3],
+    /// The odometer scale factor estimated by the forward filter.
+    pub odometer_scale: Option<f64>,
 }
 
 fn truth_initial(s: &Scenario) -> Result<InitialState, NavError> {
@@ -285,15 +360,30 @@ pub fn run(s: &Scenario, spec: &RunSpec) -> Result<RunResult, NavError> {
         Some((every, len)) => outage_windows(init.state.t, t_end, every, len)?,
         None => Vec::new(),
     };
+    let (mut constraint_updates, mut odometer_scale) = ([0; 3], None);
     let (raw, gnss_used) = match spec.solver {
+        Solver::Ins if spec.vehicle != VehicleOptions::default() => {
+            return Err(NavError::Input(format!(
+                "vehicle constraints ({}) need a filter: --solver ekf or ekf-rts",
+                spec.vehicle.label()
+            )));
+        }
         Solver::Ins => (run_ins(&s.imu, &init)?, 0),
         Solver::Ekf | Solver::EkfRts => {
             let mut c = EkfConfig::new(spec.model, s.lever_arm);
             c.outages = outages.clone();
             c.smooth = spec.solver == Solver::EkfRts;
             c.use_gnss_velocity = spec.use_gnss_velocity;
+            c.constraints = spec.vehicle.constraints(s)?;
             let o = run_ekf(&s.imu, &s.gnss, &init, &c)?;
+            (constraint_updates, odometer_scale) = (o.constraint_updates, o.odometer_scale);
             (o.samples, o.updates)
+        }
+        Solver::Smoother if spec.vehicle != VehicleOptions::default() => {
+            return Err(NavError::Input(format!(
+                "vehicle constraints ({}) are options of the ekf and ekf-rts solvers; the GTSAM smoother has none yet",
+                spec.vehicle.label()
+            )));
         }
         Solver::Smoother => {
             let mut c = SmootherConfig::new(spec.model, s.lever_arm);
@@ -320,6 +410,8 @@ pub fn run(s: &Scenario, spec: &RunSpec) -> Result<RunResult, NavError> {
         errors,
         seconds,
         gnss_used,
+        constraint_updates,
+        odometer_scale,
     })
 }
 
@@ -399,6 +491,11 @@ pub fn write_outputs(
     m["repairs"] = serde_json::json!(s.repairs);
     m["seconds"] = serde_json::json!(r.seconds);
     m["gnss_updates"] = serde_json::json!(r.gnss_used);
+    let [nhc, zupt, odometer] = r.constraint_updates;
+    m["constraint_updates"] = serde_json::json!({"nhc": nhc, "zupt": zupt, "odometer": odometer});
+    if let Some(k) = r.odometer_scale {
+        m["odometer_scale_factor"] = serde_json::json!(k);
+    }
     m["samples"] = serde_json::json!(r.solution.len());
     m["initial_time_s"] = serde_json::json!(t0);
     write(&out.join("run.json"), &format!("{m:#}\n"))

@@ -15,7 +15,7 @@ use vimu_io::formats::{
 use vimu_io::{GnssFix, TruthSample, ValidationConfig};
 
 use crate::input::{InputConfig, mounting_dcm, prepare, to_vehicle_frame};
-use crate::pipeline::{Scenario, io};
+use crate::pipeline::{Scenario, WheelSpeeds, io};
 use crate::{ImuStochastic, NavError};
 
 /// An annotated configuration with every key (`vimu nav --print-config`); it parses as it is.
@@ -37,6 +37,10 @@ pub struct RecordingConfig {
     pub noise: Option<NoiseSetting>,
     #[serde(default = "default_min_speed")]
     pub align_min_speed_m_s: f64,
+    #[serde(default)]
+    pub vehicle: VehicleConfig,
+    #[serde(default)]
+    pub odometer: Option<OdometerConfig>,
     /// The folder of the file this was read from (relative profile paths).
     #[serde(skip)]
     pub dir: std::path::PathBuf,
@@ -208,6 +212,29 @@ impl Default for TruthConfig {
             lever_arm_m: [0.0; 3],
         }
     }
+}
+
+/// `[vehicle]`: the geometry the vehicle constraints need.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleConfig {
+    /// The point without lateral or vertical velocity, from the reference point, body, m.
+    #[serde(default)]
+    pub nhc_point_m: Option<[f64; 3]>,
+}
+
+/// `[odometer]`: a wheel-speed file (`t_s,speed_m_s`).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OdometerConfig {
+    /// Relative to the configuration file's folder.
+    pub file: std::path::PathBuf,
+    #[serde(default)]
+    pub lever_arm_m: [f64; 3],
+    #[serde(default)]
+    pub std_m_s: Option<f64>,
+    #[serde(default)]
+    pub time_offset_s: f64,
 }
 
 fn default_truth_format() -> String {
@@ -425,6 +452,7 @@ pub fn scenario_from_files(
         Vector3::zeros()
     };
     let model = cfg.noise_model()?;
+    let (axle_point, odometer) = vehicle_geometry(cfg, &imu_lever)?;
     Ok(Scenario {
         imu: p.imu,
         gnss: p.gnss,
@@ -435,7 +463,41 @@ pub fn scenario_from_files(
         repairs: p.repairs,
         model,
         align_min_speed: cfg.align_min_speed_m_s,
+        axle_point,
+        odometer,
     })
+}
+
+/// The NHC point relative to the IMU and the odometer (samples moved onto the GNSS time
+/// scale) from `[vehicle]` and `[odometer]`.
+fn vehicle_geometry(
+    cfg: &RecordingConfig,
+    imu_lever: &Vector3<f64>,
+) -> Result<(Vector3<f64>, Option<WheelSpeeds>), NavError> {
+    let odometer = match &cfg.odometer {
+        Some(o) => {
+            let path = cfg.dir.join(&o.file);
+            let mut s = vimu_io::sequence::read_odometer(&path).map_err(io)?;
+            for x in &mut s {
+                x.t += o.time_offset_s;
+            }
+            if o.std_m_s.is_some_and(|x| !(x.is_finite() && x > 0.0)) {
+                return Err(NavError::Input(format!("[odometer] std_m_s {:?} must be positive", o.std_m_s)));
+            }
+            Some(WheelSpeeds {
+                samples: s,
+                point: Vector3::from(o.lever_arm_m) - imu_lever,
+                std: o.std_m_s,
+            })
+        }
+        None => None,
+    };
+    let point = match (cfg.vehicle.nhc_point_m, &cfg.odometer) {
+        (Some(p), _) => Vector3::from(p),
+        (None, Some(o)) => Vector3::from(o.lever_arm_m),
+        (None, None) => Vector3::zeros(),
+    };
+    Ok((point - imu_lever, odometer))
 }
 
 #[cfg(test)]
@@ -503,6 +565,9 @@ mod tests {
         assert_eq!(c.imu.format, "text");
         assert!(imu_format(&c.imu).is_ok());
         assert_eq!(c.truth.format, "text");
+        assert_eq!(c.vehicle.nhc_point_m, Some([-1.35, 0.0, 0.25]));
+        let o = c.odometer.as_ref().unwrap();
+        assert_eq!((o.lever_arm_m, o.std_m_s), ([-1.35, 0.0, 0.25], Some(0.1)));
         for f in ImuFormat::NAMES {
             assert!(SCHEMA.contains(f), "the schema does not name IMU format {f}");
         }

@@ -63,14 +63,25 @@ pub fn simulate_drive(cfg: &SimConfig) -> Result<SimData, NavError> {
     let mut tr = AnalyticTrajectory::test_drive();
     // Every component of the test drive is periodic in 300 s, so it extends to any length
     // (benchmarks run an hour of it).
+    check_duration(cfg)?;
+    tr.end = tr.start + cfg.duration_s;
+    simulate(&tr, cfg)
+}
+
+fn check_duration(cfg: &SimConfig) -> Result<(), NavError> {
     if !(cfg.duration_s.is_finite() && cfg.duration_s > 0.0) {
         return Err(err(format!("duration {} s is not positive", cfg.duration_s)));
     }
-    tr.end = tr.start + cfg.duration_s;
+    Ok(())
+}
+
+/// Any trajectory from its start time, sampled as `cfg` says (`cfg.duration_s` of it).
+pub fn simulate<T: Trajectory>(tr: &T, cfg: &SimConfig) -> Result<SimData, NavError> {
+    check_duration(cfg)?;
     let dt = 1.0 / cfg.imu_rate_hz;
     let n = (cfg.duration_s * cfg.imu_rate_hz).round() as usize;
     let times = uniform_times(tr.start_time(), dt, n).map_err(err)?;
-    let ideal = ideal_increments(&tr, &times, Quadrature::default()).map_err(err)?;
+    let ideal = ideal_increments(tr, &times, Quadrature::default()).map_err(err)?;
     let mut states = Vec::with_capacity(times.len());
     let mut truth = Vec::with_capacity(times.len());
     for &t in &times {

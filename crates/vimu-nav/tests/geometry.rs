@@ -100,6 +100,7 @@ fn attitude_errors(dir: &Path, told: Option<ImuRole>, solver: Solver) -> Vec<[f6
         use_gnss_velocity: false,
         smoother_mode: SolveMode::Batch,
         earth: EarthHandling::Compensated,
+        vehicle: Default::default(),
     };
     let r = run(&scn, &spec).unwrap();
     r.errors.unwrap().err.iter().map(|e| [e[3], e[4], e[5]]).collect()

@@ -45,6 +45,7 @@ fn car_drive_ekf_and_smoother_with_outages() {
         use_gnss_velocity: false,
         smoother_mode: SolveMode::Batch,
         earth: EarthHandling::Compensated,
+        vehicle: Default::default(),
     };
     let mut medians = Vec::new();
     for solver in [Solver::Ekf, Solver::EkfRts, Solver::Smoother] {
@@ -125,6 +126,7 @@ fn a_recording_in_generic_text_with_a_reference_solution() {
         use_gnss_velocity: false,
         smoother_mode: SolveMode::Batch,
         earth: EarthHandling::Compensated,
+        vehicle: Default::default(),
     };
     let reference = run(&s0, &spec(Solver::EkfRts, InitMode::Gnss, None)).unwrap();
 
@@ -300,6 +302,7 @@ fn a_heading_offset_is_estimated_from_straight_driving() {
             use_gnss_velocity: false,
             smoother_mode: SolveMode::Batch,
             earth: EarthHandling::Compensated,
+            vehicle: Default::default(),
         };
         let r = run(s, &spec).unwrap();
         vimu_nav::heading::heading_offset(&r.solution, 5.0, 3f64.to_radians()).unwrap()

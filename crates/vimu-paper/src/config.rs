@@ -76,6 +76,10 @@ pub struct NavConfig {
     /// lever arm would (the filter is told the reference's): rows `lowcost-uncalibrated/...`.
     #[serde(default)]
     pub uncalibrated_lowcost: bool,
+    /// Land-vehicle constraints of the EKF solvers (`vimu nav --nhc/--zupt/--odometer`): any of
+    /// nhc, zupt, odometer. The GTSAM smoother rows run without them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub constraints: Vec<String>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -116,6 +120,7 @@ impl PaperConfig {
                 solvers: vec!["ekf".into(), "smoother".into()],
                 smoother_mode: "batch".into(),
                 uncalibrated_lowcost: false,
+                constraints: Vec::new(),
             },
             finetune: None,
             figures: FigureConfig { window_length: 0.2 },
@@ -185,6 +190,11 @@ impl PaperConfig {
         if self.nav.solvers.is_empty() {
             return Err("nav.solvers is empty".into());
         }
+        for c in &self.nav.constraints {
+            if !["nhc", "zupt", "odometer"].contains(&c.as_str()) {
+                return Err(format!("nav.constraints: {c:?} is not nhc, zupt or odometer"));
+            }
+        }
         for s in &self.nav.solvers {
             if !["ins", "ekf", "ekf-rts", "smoother"].contains(&s.as_str()) {
                 return Err(format!("nav.solvers: {s:?} is not ins, ekf, ekf-rts or smoother"));
@@ -234,6 +244,12 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("my.toml") && err.contains("kalman"), "{err}");
+        let mut c = PaperConfig::quick();
+        c.nav.constraints = vec!["nhc".into(), "odometer".into()];
+        assert_eq!(PaperConfig::from_toml(&c.to_toml(), "ok.toml").unwrap(), c);
+        c.nav.constraints.push("wheels".into());
+        let err = PaperConfig::from_toml(&c.to_toml(), "my.toml").unwrap_err().to_string();
+        assert!(err.contains("nav.constraints") && err.contains("wheels"), "{err}");
         let err = PaperConfig::from_toml("seed = 1\nbogus = 2\n", "x.toml")
             .unwrap_err()
             .to_string();

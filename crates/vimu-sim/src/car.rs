@@ -29,6 +29,9 @@ const WHEELS: [&str; 4] = ["fl", "fr", "rl", "rr"];
 const WHEEL_RADIUS: f64 = 0.32;
 const WHEELBASE: f64 = 2.7;
 const REAR_AXLE_X: f64 = -1.35;
+/// The rear axle centre from the reference point, body forward-right-down, m (the wheel
+/// hubs of vehicles/car.xml at rest).
+pub const REAR_AXLE_FRD: [f64; 3] = [REAR_AXLE_X, 0.0, 0.25];
 /// Time the car settles on its springs before t = 0, s.
 pub const SETTLE_S: f64 = 2.0;
 const A_ACC: f64 = 1.5;
@@ -319,11 +322,19 @@ impl Platform for Car {
     }
 
     fn step(&mut self) -> Result<StepRecord, SimError> {
+        // The rear axle's wheel-speed sensors (not steered), averaged: the axle centre's speed
+        // at the nominal tyre radius, in the state the step starts from (as the record).
+        let qv = self.rig.data.qvel();
+        let wheel_speed = 0.5 * (qv[self.spin_dof[2]] + qv[self.spin_dof[3]]) * WHEEL_RADIUS;
         let t = self.rig.step(SETTLE_S)?;
         let ant = self.rig.record(t, 0.0, self.engine_on)?;
         let ne = [ant.antenna_ned.x, ant.antenna_ned.y];
         let antenna_s = self.route.project(ne, self.s);
         self.control(t + self.rig.dt);
-        Ok(StepRecord { antenna_s, ..ant })
+        Ok(StepRecord {
+            antenna_s,
+            wheel_speed: Some(wheel_speed),
+            ..ant
+        })
     }
 }

@@ -32,6 +32,7 @@ pub mod lidar;
 pub mod mjcf;
 pub mod mujoco_run;
 pub mod multirotor;
+mod odometer;
 pub mod rig;
 pub mod road;
 pub mod route;

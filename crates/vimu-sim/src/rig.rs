@@ -30,6 +30,8 @@ pub struct StepRecord {
     pub antenna_s: f64,
     /// Engine running (false while parked).
     pub engine_on: bool,
+    /// Forward speed of the wheel-speed sensor's axle from its wheels' spin, m/s (cars).
+    pub wheel_speed: Option<f64>,
 }
 
 /// A platform that MuJoCo moves along a route.
@@ -193,6 +195,7 @@ impl Rig {
             antenna_vel_ned: f * (r * v3(vel)),
             antenna_s,
             engine_on,
+            wheel_speed: None,
         };
         let finite = rec.imu.iter().all(|s| {
             s.ned.iter().chain(s.rate.iter()).all(|x| x.is_finite())

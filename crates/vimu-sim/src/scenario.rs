@@ -310,6 +310,52 @@ pub struct Scenario {
     /// Buildings on the ground, seen by the LiDAR; their faces are the known planes.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub structure: Vec<crate::scene::Structure>,
+    /// A wheel-speed sensor on the rear axle (car only), written to `odometer.csv`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub odometer: Option<OdometerSpec>,
+}
+
+/// A wheel-speed sensor: the mean spin of the rear wheels times the nominal tyre radius (the
+/// tyre's real rolling radius under load differs: that is the unit's own scale factor), times
+/// `1 + k` with `k` drawn per sequence, plus white noise, rounded to the resolution.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OdometerSpec {
+    #[serde(default = "default_odometer_rate")]
+    pub rate_hz: f64,
+    /// 1σ of the scale factor `k` (tyre wear and pressure against the nominal radius).
+    #[serde(default = "default_odometer_scale_sd")]
+    pub scale_factor_sd: f64,
+    /// White noise 1σ of a sample, m/s.
+    #[serde(default = "default_odometer_noise")]
+    pub noise_m_s: f64,
+    /// Output resolution, m/s (0: none).
+    #[serde(default = "default_odometer_resolution")]
+    pub resolution_m_s: f64,
+}
+
+fn default_odometer_rate() -> f64 {
+    50.0
+}
+fn default_odometer_scale_sd() -> f64 {
+    0.005
+}
+fn default_odometer_noise() -> f64 {
+    0.02
+}
+fn default_odometer_resolution() -> f64 {
+    0.01
+}
+
+impl Default for OdometerSpec {
+    fn default() -> Self {
+        OdometerSpec {
+            rate_hz: default_odometer_rate(),
+            scale_factor_sd: default_odometer_scale_sd(),
+            noise_m_s: default_odometer_noise(),
+            resolution_m_s: default_odometer_resolution(),
+        }
+    }
 }
 
 fn default_platform() -> Platform {
@@ -497,6 +543,17 @@ impl Scenario {
             && let Err(e) = l.check()
         {
             bad.push(e);
+        }
+        if let Some(o) = &self.odometer {
+            if self.platform != Platform::Car {
+                bad.push("odometer: only a car has wheels".into());
+            }
+            let ok = [o.rate_hz, o.scale_factor_sd, o.noise_m_s, o.resolution_m_s]
+                .iter()
+                .all(|x| fin(*x) && *x >= 0.0);
+            if !(ok && o.rate_hz > 0.0 && o.rate_hz <= 1000.0) {
+                bad.push("odometer: rate_hz must be within (0, 1000] and its deviations ≥ 0".into());
+            }
         }
         for (i, st) in self.structure.iter().enumerate() {
             if let Err(e) = st.check(i + 1) {

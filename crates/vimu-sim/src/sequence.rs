@@ -43,6 +43,7 @@ pub const TRUTH_FILE: &str = "truth.csv";
 pub const SCENARIO_FILE: &str = "scenario.toml";
 pub const LIDAR_FILE: &str = "lidar.csv";
 pub const PLANES_FILE: &str = "planes.csv";
+pub const ODOMETER_FILE: &str = "odometer.csv";
 
 /// Seed streams.
 const STREAM_ROAD_LEFT: u64 = 1;
@@ -53,6 +54,7 @@ const STREAM_REFERENCE: u64 = 5;
 const STREAM_GNSS: u64 = 6;
 const STREAM_ROAD_COMMON: u64 = 7;
 const STREAM_LIDAR: u64 = 8;
+const STREAM_ODOMETER: u64 = 9;
 
 /// Where the scenario's relative paths point.
 #[derive(Clone, Debug)]
@@ -376,6 +378,15 @@ pub fn simulate_sequence(
         }
         None => None,
     };
+    let mut odometer = sc
+        .odometer
+        .map(|o| {
+            crate::odometer::OdometerSim::new(o, derive_seed(sc.seed, STREAM_ODOMETER), &out.join(ODOMETER_FILE))
+        })
+        .transpose()?;
+    let steps_per_odometer = sc
+        .odometer
+        .map_or(1, |o| ((PHYSICS_HZ as f64 / o.rate_hz).round() as usize).max(1));
 
     let settle_steps = (SETTLE_S * PHYSICS_HZ as f64).round() as usize;
     let n_out = (duration * rate).round() as usize;
@@ -422,6 +433,11 @@ pub fn simulate_sequence(
             match scene_times.last_mut() {
                 Some(last) if last.2 == sc_now => last.1 = rec.t,
                 _ => scene_times.push((rec.t, rec.t, sc_now)),
+            }
+            if let (Some(o), Some(v)) = (odometer.as_mut(), rec.wheel_speed)
+                && (i - settle_steps).is_multiple_of(steps_per_odometer)
+            {
+                o.sample(rec.t, v)?;
             }
             if (i - settle_steps).is_multiple_of(steps_per_gnss) {
                 let scene = route.scene(rec.antenna_s);
@@ -486,7 +502,19 @@ pub fn simulate_sequence(
     if let Some(l) = lidar {
         l.finish()?;
     }
-    let meta = build_meta(sc, &names, &scene_times, duration);
+    let mut meta = build_meta(sc, &names, &scene_times, duration);
+    if let Some(o) = odometer {
+        meta.odometer = Some(vimu_io::OdometerEntry {
+            file: ODOMETER_FILE.into(),
+            lever_arm_m: crate::car::REAR_AXLE_FRD,
+            // The sensor's own noise is far below the wheels' slip and driveline oscillation
+            // (docs/nav.md): the filter's default deviation is the measured total.
+            std_m_s: None,
+        });
+        // The unit's drawn scale factor; the tyre's loaded radius adds its own.
+        meta.extra.insert("odometer_scale_factor".into(), o.scale.into());
+        o.finish()?;
+    }
     Sequence::write_meta(out, &meta)?;
     Ok(SequenceSummary {
         dir: out.to_path_buf(),

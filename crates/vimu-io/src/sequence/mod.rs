@@ -7,6 +7,7 @@ mod gnss;
 pub(crate) use gnss::{check_fixes, deg_for};
 mod imu;
 pub(crate) use imu::{rows_temperature, rows_to_series};
+mod odometer;
 mod truth;
 pub(crate) use truth::check_truth;
 
@@ -27,6 +28,7 @@ pub use imu::{
     INCREMENT_HEADER, ImuFile, ImuKind, ImuWriter, RATE_HEADER, TEMPERATURE_COLUMN, read_imu, read_imu_full,
     read_imu_with, write_imu, write_imu_with_temperature,
 };
+pub use odometer::{ODOMETER_HEADER, OdometerEntry, OdometerSample, OdometerWriter, read_odometer, write_odometer};
 pub use truth::{TRUTH_HEADER, TruthSample, TruthWriter, read_truth, read_truth_with, write_truth};
 
 /// The metadata file of a sequence.
@@ -99,7 +101,7 @@ pub enum ImuRole {
     Virtual,
 }
 
-fn zero3() -> [f64; 3] {
+pub(crate) fn zero3() -> [f64; 3] {
     [0.0; 3]
 }
 
@@ -184,6 +186,9 @@ pub struct SequenceMeta {
     pub truth: Option<TruthEntry>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lidar: Option<crate::lidar::LidarEntry>,
+    /// A wheel odometer.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub odometer: Option<OdometerEntry>,
     /// Free-form table for anything else (scenario name, recording notes).
     #[serde(default, skip_serializing_if = "toml::Table::is_empty")]
     pub extra: toml::Table,
@@ -203,6 +208,7 @@ impl SequenceMeta {
             gnss: None,
             truth: None,
             lidar: None,
+            odometer: None,
             extra: toml::Table::new(),
         }
     }
@@ -244,6 +250,12 @@ impl SequenceMeta {
         let mut all: Vec<(&str, &str)> = self.imu.iter().map(|e| (e.file.as_str(), "imu")).collect();
         all.extend(self.gnss.iter().map(|g| (g.file.as_str(), "gnss")));
         all.extend(self.truth.iter().map(|t| (t.file.as_str(), "truth")));
+        if let Some(o) = &self.odometer {
+            all.push((o.file.as_str(), "odometer"));
+            if !(o.lever_arm_m.iter().all(|x| x.is_finite()) && o.std_m_s.is_none_or(|s| s.is_finite() && s > 0.0)) {
+                bad.push("odometer lever arm must be finite and its std_m_s positive".into());
+            }
+        }
         if let Some(l) = &self.lidar {
             all.push((l.file.as_str(), "lidar"));
             all.extend(l.planes_file.iter().map(|f| (f.as_str(), "planes")));
@@ -383,6 +395,14 @@ impl Sequence {
     /// As [`Sequence::read_imu_with`], keeping the file's temperature column.
     pub fn read_imu_full(&self, entry: &ImuEntry, cfg: &ValidationConfig) -> Result<ImuFile> {
         read_imu_full(self.path_of(&entry.file), cfg)
+    }
+
+    pub fn read_odometer(&self) -> Result<Option<Vec<OdometerSample>>> {
+        self.meta
+            .odometer
+            .as_ref()
+            .map(|o| read_odometer(self.path_of(&o.file)))
+            .transpose()
     }
 
     pub fn read_gnss(&self) -> Result<Option<Vec<GnssFix>>> {
