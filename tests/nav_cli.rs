@@ -331,9 +331,15 @@ fn vehicle_constraints_run_from_a_sequence_and_a_config_and_say_what_they_need()
     let (o, _) = nav(&["--odometer"], "no-odo");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("--odometer needs wheel speeds"), "{err}");
-    let (o, _) = nav(&["--nhc", "--solver", "smoother"], "smoother");
+    let (o, _) = nav(&["--nhc", "--solver", "ins"], "ins");
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("options of the ekf and ekf-rts solvers"), "{err}");
+    assert!(!o.status.success() && err.contains("need a filter"), "{err}");
+    // The smoother: a factor at every graph epoch (1 s).
+    let (o, out) = nav(&["--nhc", "--solver", "smoother"], "smoother");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert!(run["constraint_updates"]["nhc"].as_u64().unwrap() >= 55, "{run}");
 
     odometer_file(&seq);
     let mut meta = Sequence::open(&seq).unwrap().meta;

@@ -95,6 +95,7 @@ pub fn run(args: Args) -> Result<()> {
                 pos: ned[k].0,
                 sigma: Vector3::repeat(0.02),
             }),
+            vehicle: Default::default(),
         });
         truth.push(ned[k].0);
     }
@@ -127,6 +128,7 @@ pub fn run(args: Args) -> Result<()> {
             accel_bias: 1e-2,
         },
         epochs,
+        odometer_scale_sigma: None,
     };
     let sol = PyGtsam.solve(&problem, SolveMode::Batch)?;
     let err = sol

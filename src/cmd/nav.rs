@@ -63,15 +63,16 @@ pub struct Args {
     /// Also use GNSS velocities (EKF).
     #[arg(long)]
     gnss_velocity: bool,
-    /// Non-holonomic constraints (EKF, EKF-RTS): no lateral or vertical velocity at the rear
-    /// axle (the odometer's point, or `[vehicle] nhc_point_m`).
+    /// Non-holonomic constraints (ekf, ekf-rts, smoother): no lateral or vertical velocity at
+    /// the rear axle (`[vehicle] nhc_point_m`, or the odometer's point).
     #[arg(long)]
     nhc: bool,
-    /// Zero-velocity and zero-rate updates at stops detected from the IMU (EKF, EKF-RTS).
+    /// Zero-velocity updates at stops detected from the IMU, with zero-rate updates in the EKF
+    /// (ekf, ekf-rts, smoother).
     #[arg(long)]
     zupt: bool,
     /// The wheel odometer of the sequence (`[odometer]` in meta.toml) or of --config, with its
-    /// scale factor estimated (EKF, EKF-RTS).
+    /// scale factor estimated (ekf, ekf-rts, smoother).
     #[arg(long)]
     odometer: bool,
     /// GTSAM solver: batch (Levenberg-Marquardt) or isam2.

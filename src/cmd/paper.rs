@@ -175,7 +175,7 @@ pub(crate) struct NavRun<'a> {
     pub solver: &'a str,
     pub error_model: &'a str,
     pub smoother_mode: &'a str,
-    /// Vehicle constraints (nhc, zupt, odometer), applied where the solver is an EKF.
+    /// Vehicle constraints (nhc, zupt, odometer), applied where the solver has them (not ins).
     pub constraints: &'a [String],
 }
 
@@ -190,7 +190,7 @@ pub(crate) fn nav(seq: &Path, r: &NavRun, out: &Path) -> Result<()> {
     } = *r;
     let mut geometry: Vec<&str> = geometry.map(|g| vec!["--geometry", g]).unwrap_or_default();
     let flags: Vec<String> = constraints.iter().map(|c| format!("--{c}")).collect();
-    if solver == "ekf" || solver == "ekf-rts" {
+    if solver != "ins" {
         geometry.extend(flags.iter().map(String::as_str));
     }
     vimu(
@@ -599,7 +599,7 @@ fn gather(
         "Vehicle constraints ([nav] constraints): none; every solver navigates on GNSS alone.".to_string()
     } else {
         format!(
-            "Vehicle constraints ([nav] constraints): {} in the EKF rows (ekf, ekf-rts); the other solvers have none.",
+            "Vehicle constraints ([nav] constraints): {} in every row but the pure INS.",
             cfg.nav.constraints.join(" + ")
         )
     });

@@ -48,6 +48,28 @@ pub struct GraphEpoch {
     /// IMU samples from the previous epoch up to this one (empty for the first epoch).
     pub imu: Vec<ImuMeasurement>,
     pub gnss: Option<GnssPosition>,
+    pub vehicle: EpochConstraints,
+}
+
+/// A point of the vehicle at an epoch: where it is from the IMU (body frame, m) and the body
+/// rate there (rad/s), which moves it relative to the IMU.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointRate {
+    pub point: Vector3<f64>,
+    pub rate: Vector3<f64>,
+}
+
+/// Vehicle constraints at one epoch (see [`crate::constraints`]): factors on its pose and
+/// velocity, `v_p = Rᵀ v + ω × l` in the body frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EpochConstraints {
+    /// No lateral or vertical velocity at the point, with these 1σ (m/s).
+    pub nhc: Option<(PointRate, [f64; 2])>,
+    /// At rest: zero velocity with this 1σ (m/s).
+    pub zupt: Option<f64>,
+    /// The odometer's speed `u` (m/s) at the point with its 1σ: `u = (1 + k) v_p,x`, `k` the
+    /// problem's one scale-factor variable.
+    pub odometer: Option<(PointRate, f64, f64)>,
 }
 
 /// The state at an epoch: pose, velocity, biases.
@@ -86,6 +108,9 @@ pub struct GraphProblem {
     pub initial: GraphState,
     pub prior: PriorSigmas,
     pub epochs: Vec<GraphEpoch>,
+    /// 1σ of the zero-mean prior on the odometer scale factor, where epochs have odometer
+    /// factors.
+    pub odometer_scale_sigma: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -109,6 +134,8 @@ pub struct GraphSolution {
     pub covariances: Vec<NavCovariance>,
     /// Total weighted squared error of all factors at the solution.
     pub error: f64,
+    /// The odometer scale factor, where the problem has one.
+    pub odometer_scale: Option<f64>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -175,6 +202,18 @@ fn check(problem: &GraphProblem) -> Result<(), GraphError> {
             && !(g.pos.iter().all(|v| v.is_finite()) && g.sigma.iter().all(|s| *s > 0.0 && s.is_finite()))
         {
             return Err(bad("GNSS position not finite or standard deviation not positive"));
+        }
+        let c = &e.vehicle;
+        let pr_ok = |p: &PointRate| p.point.iter().chain(p.rate.iter()).all(|x| x.is_finite());
+        let pos = |s: f64| s.is_finite() && s > 0.0;
+        if c.nhc.is_some_and(|(p, s)| !(pr_ok(&p) && s.iter().all(|x| pos(*x))))
+            || c.zupt.is_some_and(|s| !pos(s))
+            || c.odometer.is_some_and(|(p, u, s)| !(pr_ok(&p) && u.is_finite() && pos(s)))
+        {
+            return Err(bad("vehicle constraint not finite or standard deviation not positive"));
+        }
+        if c.odometer.is_some() && problem.odometer_scale_sigma.is_none_or(|s| !pos(s)) {
+            return Err(bad("odometer factor without a positive odometer scale-factor prior"));
         }
     }
     Ok(())
@@ -276,7 +315,32 @@ impl PyGtsam {
         let mut imu = Vec::new();
         let mut imu_start = vec![0usize];
         let mut gnss = Vec::with_capacity(7 * p.epochs.len());
+        // Per epoch: NHC [valid, w(3), l(3), σ_lat, σ_vert]; ZUPT [valid, σ]; odometer
+        // [valid, u, w(3), l(3), σ].
+        let (mut nhc, mut zupt, mut odo) = (Vec::new(), Vec::new(), Vec::new());
         for e in &p.epochs {
+            let c = &e.vehicle;
+            let pr = |p: &PointRate| p.rate.iter().chain(p.point.iter()).copied().collect::<Vec<f64>>();
+            match &c.nhc {
+                Some((p, s)) => {
+                    nhc.push(1.0);
+                    nhc.extend(pr(p));
+                    nhc.extend(s);
+                }
+                None => nhc.extend([0.0; 9]),
+            }
+            zupt.extend(match c.zupt {
+                Some(s) => [1.0, s],
+                None => [0.0, 1.0],
+            });
+            match &c.odometer {
+                Some((p, u, s)) => {
+                    odo.extend([1.0, *u]);
+                    odo.extend(pr(p));
+                    odo.push(*s);
+                }
+                None => odo.extend([0.0; 9]),
+            }
             for m in &e.imu {
                 imu.push(m.dt);
                 imu.extend(m.accel.iter().chain(m.gyro.iter()));
@@ -307,11 +371,17 @@ impl PyGtsam {
             SolveMode::Incremental => "incremental",
         };
 
-        type Flat = (Vec<f64>, Vec<f64>, f64);
-        let (flat, cov, error): Flat = Python::attach(|py| -> PyResult<Flat> {
+        type Flat = (Vec<f64>, Vec<f64>, f64, Option<f64>);
+        let (flat, cov, error, odometer_scale): Flat = Python::attach(|py| -> PyResult<Flat> {
+            let kw = pyo3::types::PyDict::new(py);
+            kw.set_item("nhc", nhc)?;
+            kw.set_item("zupt", zupt)?;
+            kw.set_item("odometer", odo)?;
+            kw.set_item("scale_sigma", p.odometer_scale_sigma.unwrap_or(0.0))?;
             backend_module(py)?
                 .getattr("solve")?
-                .call1((
+                .call(
+                    (
                     mode_s,
                     p.gravity.as_slice().to_vec(),
                     p.omega_coriolis.as_slice().to_vec(),
@@ -324,7 +394,9 @@ impl PyGtsam {
                     imu,
                     gnss,
                     guess,
-                ))?
+                    ),
+                    Some(&kw),
+                )?
                 .extract()
         })
         .map_err(py_err)?;
@@ -354,6 +426,7 @@ impl PyGtsam {
             states,
             covariances,
             error,
+            odometer_scale,
         })
     }
 }
@@ -409,6 +482,7 @@ pub(crate) mod tests {
                             pos: self.pos(t) + self.att(t) * lever,
                             sigma: Vector3::repeat(0.02),
                         }),
+                        vehicle: EpochConstraints::default(),
                     }
                 })
                 .collect();
@@ -433,6 +507,7 @@ pub(crate) mod tests {
                     accel_bias: 1e-2,
                 },
                 epochs,
+                odometer_scale_sigma: None,
             }
         }
     }
@@ -524,7 +599,8 @@ def run(backend, quats, pos, vel, lever, s_rot, s_pos, s_gps, s_vel0, s_dv, s_li
     isam = gtsam.ISAM2()
     isam.update(graph, values)
     incremental = backend.epoch_covariances(backend.joint_marginals(None, None, isam), n)
-    return batch, incremental, graph.error(result)
+    qr = backend.epoch_covariances(backend.qr_marginals(graph, result), n)
+    return batch, incremental, qr, graph.error(result)
 "#;
 
     fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
@@ -588,9 +664,9 @@ def run(backend, quats, pos, vel, lever, s_rot, s_pos, s_gps, s_vel0, s_dv, s_li
             }
         }
 
-        /// GTSAM's batch and ISAM2 covariances through the backend's extraction, and the
+        /// GTSAM's batch, ISAM2 and QR covariances through the backend's extraction, and the
         /// graph's error at the batch result.
-        pub(crate) fn gtsam(&self) -> (Vec<f64>, Vec<f64>, f64) {
+        pub(crate) fn gtsam(&self) -> (Vec<f64>, Vec<f64>, Vec<f64>, f64) {
             let v3 = |v: &Vector3<f64>| v.as_slice().to_vec();
             let quats: Vec<Vec<f64>> = self
                 .states
@@ -670,10 +746,10 @@ def run(backend, quats, pos, vel, lever, s_rot, s_pos, s_gps, s_vel0, s_dv, s_li
     #[test]
     fn marginals_match_the_hand_solved_covariance_of_a_linear_graph() {
         let g = LinearGraph::new();
-        let (batch, incremental, error) = g.gtsam();
+        let (batch, incremental, qr, error) = g.gtsam();
         assert!(error < 1e-20, "the graph is not at its solution: error {error}");
         let expected = g.covariance();
-        for (name, flat) in [("batch", &batch), ("ISAM2", &incremental)] {
+        for (name, flat) in [("batch", &batch), ("ISAM2", &incremental), ("QR", &qr)] {
             let got = covariances_from_backend(flat, &g.states).unwrap();
             for (k, c) in got.iter().enumerate() {
                 let e = expected.view((9 * k, 9 * k), (9, 9));

@@ -85,7 +85,7 @@ pub struct WheelSpeeds {
     pub std: Option<f64>,
 }
 
-/// The land-vehicle constraints of a run (EKF and EKF-RTS).
+/// The land-vehicle constraints of a run (every solver but the pure INS).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct VehicleOptions {
     pub nhc: bool,
@@ -304,7 +304,7 @@ pub struct RunResult {
     pub errors: Option<ErrorSeries>,
     pub seconds: f64,
     pub gnss_used: usize,
-    /// Updates of NHC, ZUPT and the odometer (EKF).
+    /// Updates (smoother: factors) of NHC, ZUPT and the odometer.
     pub constraint_updates: [usize; 3],
     /// The odometer scale factor estimated by the forward filter.
     pub odometer_scale: Option<f64>,
@@ -379,18 +379,14 @@ pub fn run(s: &Scenario, spec: &RunSpec) -> Result<RunResult, NavError> {
             (constraint_updates, odometer_scale) = (o.constraint_updates, o.odometer_scale);
             (o.samples, o.updates)
         }
-        Solver::Smoother if spec.vehicle != VehicleOptions::default() => {
-            return Err(NavError::Input(format!(
-                "vehicle constraints ({}) are options of the ekf and ekf-rts solvers; the GTSAM smoother has none yet",
-                spec.vehicle.label()
-            )));
-        }
         Solver::Smoother => {
             let mut c = SmootherConfig::new(spec.model, s.lever_arm);
             c.outages = outages.clone();
             c.mode = spec.smoother_mode;
             c.earth = spec.earth;
+            c.constraints = spec.vehicle.constraints(s)?;
             let o = run_smoother(&s.imu, &s.gnss, &init, &c, &PyGtsam)?;
+            (constraint_updates, odometer_scale) = (o.constraint_factors, o.odometer_scale);
             (o.samples, o.gnss_factors)
         }
     };

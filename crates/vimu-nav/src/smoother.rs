@@ -45,9 +45,10 @@ use vimu_core::{Geodetic, IncrementSample, Mechanizer, NavState};
 use vimu_io::GnssFix;
 
 use crate::ekf::{EkfConfig, ImuErrors, Mat9, run_ekf};
+use crate::constraints::{Constraints, StaticDetector, Zupt};
 use crate::graph::{
-    FactorGraphBackend, GnssPosition, GraphEpoch, GraphProblem, GraphSolution, GraphState, ImuMeasurement,
-    ImuNoise, NavCovariance, PriorSigmas, SolveMode,
+    EpochConstraints, FactorGraphBackend, GnssPosition, GraphEpoch, GraphProblem, GraphSolution, GraphState,
+    ImuMeasurement, ImuNoise, NavCovariance, PointRate, PriorSigmas, SolveMode,
 };
 use crate::input::{InitialState, in_outage};
 use crate::solution::{NavSample, SampleStd};
@@ -72,6 +73,9 @@ pub struct SmootherConfig {
     /// data after the last one) gets states without a fix, so that every output sample lies
     /// between two solved states that are close in time.
     pub epoch_interval_s: f64,
+    /// Land-vehicle constraints, as factors at the graph epochs (no ZARU: ZUPT only holds the
+    /// velocity) and in the forward EKF that gives the initial guess.
+    pub constraints: Constraints,
 }
 
 impl SmootherConfig {
@@ -83,6 +87,7 @@ impl SmootherConfig {
             mode: SolveMode::Batch,
             earth: EarthHandling::Compensated,
             epoch_interval_s: 1.0,
+            constraints: Constraints::default(),
         }
     }
 }
@@ -99,6 +104,10 @@ pub struct SmootherOutput {
     /// Gyro and accelerometer bias at each epoch.
     pub biases: Vec<(Vector3<f64>, Vector3<f64>)>,
     pub gnss_factors: usize,
+    /// Factors of NHC, ZUPT and the odometer.
+    pub constraint_factors: [usize; 3],
+    /// The odometer scale factor, where there is an odometer.
+    pub odometer_scale: Option<f64>,
     /// GTSAM's total weighted squared error at the solution.
     pub graph_error: f64,
 }
@@ -300,6 +309,7 @@ fn build_problem(
     coriolis: Vector3<f64>,
 ) -> (GraphProblem, Vec<GraphState>, usize) {
     let tan = input.tan;
+    let at_rest = static_epochs(input.incs(), epochs, cfg.constraints.zupt.as_ref());
     let mut graph_epochs = Vec::with_capacity(epochs.len());
     let mut guess = Vec::with_capacity(epochs.len());
     let mut gnss_factors = 0;
@@ -320,10 +330,16 @@ fn build_problem(
             }
         });
         gnss_factors += usize::from(gnss_pos.is_some());
+        let vehicle = if e == 0 {
+            EpochConstraints::default()
+        } else {
+            epoch_constraints(&cfg.constraints, &input.incs()[idx - 1], rs.t, rs.vel_ned.norm(), at_rest[e])
+        };
         graph_epochs.push(GraphEpoch {
             t: rs.t,
             imu: imu_rows,
             gnss: gnss_pos,
+            vehicle,
         });
         guess.push(GraphState {
             t: rs.t,
@@ -363,8 +379,44 @@ fn build_problem(
             accel_bias: max3(&m.accel.bias_init_std, 1e-7),
         },
         epochs: graph_epochs,
+        odometer_scale_sigma: cfg.constraints.odometer.as_ref().map(|o| o.scale_std),
     };
     (problem, guess, gnss_factors)
+}
+
+/// Whether the IMU is quiet over the ZUPT detector's window before each epoch (raw rates: the
+/// thresholds are far above any bias the guess could remove).
+fn static_epochs(incs: &[IncrementSample], epochs: &[(usize, Option<&GnssFix>)], zupt: Option<&Zupt>) -> Vec<bool> {
+    let Some(z) = zupt else {
+        return vec![false; epochs.len()];
+    };
+    let mut det = StaticDetector::new(z.window_s, incs.first().map_or(0.01, |s| s.dt));
+    let mut out = Vec::with_capacity(epochs.len());
+    let mut k = 0;
+    for &(idx, _) in epochs {
+        while k < idx {
+            let s = &incs[k];
+            det.push(s.dtheta / s.dt, s.dvel / s.dt);
+            k += 1;
+        }
+        out.push(det.static_rate(z, &Vector3::zeros()).is_some());
+    }
+    out
+}
+
+/// The constraint factors of one epoch at time `t` after the increment `last`, the guess
+/// moving at `speed`.
+fn epoch_constraints(c: &Constraints, last: &IncrementSample, t: f64, speed: f64, quiet: bool) -> EpochConstraints {
+    let rate = last.dtheta / last.dt;
+    let odo = c.odometer.as_ref().and_then(|o| o.speed_at(t).map(|u| (o, u)));
+    let at_rest = c.zupt.as_ref().is_some_and(|z| {
+        quiet && speed < z.max_speed && odo.is_none_or(|(_, u)| u.abs() < z.max_speed)
+    });
+    EpochConstraints {
+        nhc: c.nhc.as_ref().map(|n| (PointRate { point: n.point, rate }, n.std)),
+        zupt: c.zupt.as_ref().filter(|_| at_rest).map(|z| z.vel_std),
+        odometer: odo.map(|(o, u)| (PointRate { point: o.point, rate }, u, o.std)),
+    }
 }
 
 /// IMU-rate output: the mechanization from each solved epoch with its biases, the mismatch
@@ -435,6 +487,7 @@ pub fn run_smoother(
     // compensation.
     let mut ecfg = EkfConfig::new(cfg.model, cfg.lever_arm);
     ecfg.outages = cfg.outages.clone();
+    ecfg.constraints = cfg.constraints.clone();
     let ekf = run_ekf(imu, gnss, init, &ecfg)?;
     let start = imu.partition_point(|s| s.t <= init.state.t);
     let tan = Tangent::new(&init.state.pos);
@@ -503,6 +556,12 @@ pub fn run_smoother(
             .collect(),
         biases: sol.states.iter().map(|s| (s.gyro_bias, s.accel_bias)).collect(),
         gnss_factors,
+        constraint_factors: [
+            problem.epochs.iter().filter(|e| e.vehicle.nhc.is_some()).count(),
+            problem.epochs.iter().filter(|e| e.vehicle.zupt.is_some()).count(),
+            problem.epochs.iter().filter(|e| e.vehicle.odometer.is_some()).count(),
+        ],
+        odometer_scale: sol.odometer_scale,
         graph_error: sol.error,
     })
 }
@@ -560,7 +619,7 @@ mod tests {
         use crate::graph::tests::LinearGraph;
         use vimu_core::Euler;
         let g = LinearGraph::new();
-        let (batch, _, _) = g.gtsam();
+        let (batch, ..) = g.gtsam();
         let expected = g.covariance();
         let covs = covariances_from_backend(&batch, &g.states).unwrap();
         let origin = Geodetic::from_degrees(30.5, 114.3, 30.0);

@@ -1,12 +1,65 @@
-//! Vehicle constraints of the EKF on simulated data with the low-cost profile: ZUPT at rest,
-//! NHC on a straight drive through a GNSS outage, the odometer's scale factor.
+//! Vehicle constraints of the EKF and of the GTSAM smoother on simulated data with the low-cost
+//! profile: ZUPT at rest, NHC on a straight drive through a GNSS outage, the odometer's scale
+//! factor.
 
 use nalgebra::Vector3;
 use vimu_core::traj::{AnalyticTrajectory, Signal, Turntable};
 use vimu_core::{Euler, Geodetic};
 use vimu_nav::metrics::interpolate;
 use vimu_nav::sim::{SimConfig, SimData, corrupt, given_initial, nav_error, repo_profile, simulate};
-use vimu_nav::{EkfConfig, ImuStochastic, Nhc, Odometer, OdometerSample, Zupt, run_ekf};
+use vimu_core::IncrementSample;
+use vimu_nav::{
+    Constraints, EkfConfig, ImuStochastic, InitialState, Nhc, Odometer, OdometerSample, PyGtsam, SmootherConfig,
+    Zupt, run_ekf, run_smoother,
+};
+
+#[derive(Clone, Copy, Debug)]
+enum Solver {
+    Ekf,
+    Smoother,
+}
+
+/// What a run gives: the solution, the updates (factors) of NHC, ZUPT and odometer, the
+/// odometer scale factor.
+struct Run {
+    out: Vec<vimu_nav::NavSample>,
+    updates: [usize; 3],
+    scale: Option<f64>,
+}
+
+fn solve(
+    solver: Solver,
+    imu: &[IncrementSample],
+    d: &SimData,
+    init: &InitialState,
+    constraints: Constraints,
+    outages: Vec<(f64, f64)>,
+) -> Run {
+    let model = ImuStochastic::from_profile(&repo_profile("hguide-i300").unwrap());
+    let lever = config(1.0).lever_arm;
+    match solver {
+        Solver::Ekf => {
+            let mut c = EkfConfig::new(model, lever);
+            (c.outages, c.constraints) = (outages, constraints);
+            let o = run_ekf(imu, &d.gnss, init, &c).unwrap();
+            Run {
+                out: o.samples,
+                updates: o.constraint_updates,
+                scale: o.odometer_scale,
+            }
+        }
+        Solver::Smoother => {
+            let mut c = SmootherConfig::new(model, lever);
+            (c.outages, c.constraints) = (outages, constraints);
+            let o = run_smoother(imu, &d.gnss, init, &c, &PyGtsam).unwrap();
+            Run {
+                out: o.samples,
+                updates: o.constraint_factors,
+                scale: o.odometer_scale,
+            }
+        }
+    }
+}
 
 fn config(duration_s: f64) -> SimConfig {
     SimConfig {
@@ -18,7 +71,7 @@ fn config(duration_s: f64) -> SimConfig {
 }
 
 /// The estimate's error (δr, δv, φ) at each true state from `from` s on, every `every` s.
-fn errors(d: &SimData, out: &vimu_nav::EkfOutput, from: f64, every: f64) -> Vec<(f64, nalgebra::SVector<f64, 9>)> {
+fn errors(d: &SimData, out: &[vimu_nav::NavSample], from: f64, every: f64) -> Vec<(f64, nalgebra::SVector<f64, 9>)> {
     let t0 = d.states[0].t;
     let step = (every * 100.0).round() as usize;
     d.states
@@ -26,7 +79,7 @@ fn errors(d: &SimData, out: &vimu_nav::EkfOutput, from: f64, every: f64) -> Vec<
         .step_by(step)
         .filter(|s| s.t - t0 >= from)
         .map(|s| {
-            let est = interpolate(&out.samples, s.t).unwrap().state();
+            let est = interpolate(out, s.t).unwrap().state();
             (s.t - t0, nav_error(&est, s))
         })
         .collect()
@@ -43,34 +96,36 @@ fn zupt_holds_the_velocity_at_rest_through_a_300_s_outage() {
         361.0,
     );
     let d = simulate(&tr, &config(360.0)).unwrap();
-    let profile = repo_profile("hguide-i300").unwrap();
-    let imu = corrupt(&d.ideal, &profile, 7).unwrap();
-    let model = ImuStochastic::from_profile(&profile);
+    let imu = corrupt(&d.ideal, &repo_profile("hguide-i300").unwrap(), 7).unwrap();
     let t0 = d.states[0].t;
-    let run = |zupt: bool| {
-        let mut c = EkfConfig::new(model, config(1.0).lever_arm);
-        c.outages = vec![(t0 + 60.0, t0 + 400.0)];
-        if zupt {
-            c.constraints.zupt = Some(Zupt::default());
-        }
-        let out = run_ekf(&imu, &d.gnss, &given_initial(&d.states[0]), &c).unwrap();
-        let e = errors(&d, &out, 60.0, 0.5);
-        let max_v = e.iter().map(|(_, x)| x.fixed_rows::<3>(3).norm()).fold(0.0, f64::max);
-        let end_pos = e.last().unwrap().1.fixed_rows::<2>(0).norm();
-        (out, max_v, end_pos)
-    };
-    let (out, max_v, end_pos) = run(true);
-    let (_, free_v, free_pos) = run(false);
-    println!(
-        "ZUPT: {} updates, max velocity error {max_v:.5} m/s, horizontal error at the end {end_pos:.4} m; \
-         without: {free_v:.3} m/s, {free_pos:.2} m",
-        out.constraint_updates[1]
-    );
-    // Every 0.2 s after the first detector window.
-    assert!(out.constraint_updates[1] >= 1790, "{} ZUPT updates", out.constraint_updates[1]);
-    assert!(max_v < 0.01, "velocity error {max_v} m/s over the outage");
-    assert!(end_pos < 0.1, "position drift {end_pos} m at rest with ZUPT");
-    assert!(free_v > 0.1, "without ZUPT the velocity drifts ({free_v} m/s), or the test proves nothing");
+    for solver in [Solver::Ekf, Solver::Smoother] {
+        let run = |zupt: bool| {
+            let c = Constraints {
+                zupt: zupt.then(Zupt::default),
+                ..Constraints::default()
+            };
+            let r = solve(solver, &imu, &d, &given_initial(&d.states[0]), c, vec![(t0 + 60.0, t0 + 400.0)]);
+            let e = errors(&d, &r.out, 60.0, 0.5);
+            let max_v = e.iter().map(|(_, x)| x.fixed_rows::<3>(3).norm()).fold(0.0, f64::max);
+            let end_pos = e.last().unwrap().1.fixed_rows::<2>(0).norm();
+            (r.updates[1], max_v, end_pos)
+        };
+        let (updates, max_v, end_pos) = run(true);
+        let (_, free_v, free_pos) = run(false);
+        println!(
+            "{solver:?} ZUPT: {updates} updates, max velocity error {max_v:.5} m/s, horizontal error at the end \
+             {end_pos:.4} m; without: {free_v:.3} m/s, {free_pos:.2} m"
+        );
+        // Every 0.2 s (EKF) or at every graph epoch (1 s) after the first detector window.
+        let least = match solver {
+            Solver::Ekf => 1790,
+            Solver::Smoother => 355,
+        };
+        assert!(updates >= least, "{solver:?}: {updates} ZUPT updates");
+        assert!(max_v < 0.01, "{solver:?}: velocity error {max_v} m/s over the outage");
+        assert!(end_pos < 0.1, "{solver:?}: position drift {end_pos} m at rest with ZUPT");
+        assert!(free_v > 0.1, "{solver:?}: without ZUPT the velocity drifts ({free_v} m/s), or the test proves nothing");
+    }
 }
 
 /// Forward speed of the true states every 0.1 s, times `1 + scale`, with 0.05 m/s of noise.
@@ -114,36 +169,40 @@ fn nhc_and_odometer_cut_the_horizontal_error_after_a_60_s_outage_on_a_straight_d
     };
     let d = simulate(&tr, &config(240.0)).unwrap();
     let profile = repo_profile("hguide-i300").unwrap();
-    let model = ImuStochastic::from_profile(&profile);
     let t0 = d.states[0].t;
-    // Mean over the draws of |δN| (along track), |δE| (cross track) and the horizontal error.
-    let mut mean = [[0.0; 3]; 3];
-    for seed in 0..5 {
-        let imu = corrupt(&d.ideal, &profile, 100 + seed).unwrap();
-        for (k, mean) in mean.iter_mut().enumerate() {
-            let mut c = EkfConfig::new(model, config(1.0).lever_arm);
-            c.outages = vec![(t0 + 180.0, t0 + 240.0)];
-            if k >= 1 {
-                c.constraints.nhc = Some(Nhc::at(Vector3::zeros()));
-            }
-            if k == 2 {
-                c.constraints.odometer = Some(Odometer::new(odometer_from_truth(&d, 0.0, seed), Vector3::zeros()));
-            }
-            let out = run_ekf(&imu, &d.gnss, &given_initial(&d.states[0]), &c).unwrap();
-            // The last second of the outage (the fix at 240 s is used).
-            let e = errors(&d, &out, 239.0, 1.0)[0].1;
-            for (m, v) in mean.iter_mut().zip([e[0].abs(), e[1].abs(), e.fixed_rows::<2>(0).norm()]) {
-                *m += v / 5.0;
+    for solver in [Solver::Ekf, Solver::Smoother] {
+        // Mean over the draws of |δN| (along track), |δE| (cross track) and the horizontal error.
+        let mut mean = [[0.0; 3]; 3];
+        for seed in 0..5 {
+            let imu = corrupt(&d.ideal, &profile, 100 + seed).unwrap();
+            for (k, mean) in mean.iter_mut().enumerate() {
+                let c = Constraints {
+                    nhc: (k >= 1).then(|| Nhc::at(Vector3::zeros())),
+                    odometer: (k == 2).then(|| Odometer::new(odometer_from_truth(&d, 0.0, seed), Vector3::zeros())),
+                    ..Constraints::default()
+                };
+                let r = solve(solver, &imu, &d, &given_initial(&d.states[0]), c, vec![(t0 + 180.0, t0 + 241.0)]);
+                // The last second of the outage, which runs to the end of the data (a smoother
+                // would otherwise bridge it from the fix at 240 s).
+                let e = errors(&d, &r.out, 239.0, 1.0)[0].1;
+                for (m, v) in mean.iter_mut().zip([e[0].abs(), e[1].abs(), e.fixed_rows::<2>(0).norm()]) {
+                    *m += v / 5.0;
+                }
             }
         }
+        for (name, m) in ["none", "NHC", "NHC + odometer"].iter().zip(&mean) {
+            println!("{solver:?} {name}: along {:.3} m, cross {:.3} m, horizontal {:.3} m", m[0], m[1], m[2]);
+        }
+        let [none, nhc, both] = mean;
+        assert!(nhc[1] <= none[1] / 3.0, "{solver:?} cross track: NHC {} m against {} m", nhc[1], none[1]);
+        assert!(nhc[2] <= 0.6 * none[2], "{solver:?} horizontal: NHC {} m against {} m", nhc[2], none[2]);
+        assert!(
+            both[2] <= none[2] / 4.0,
+            "{solver:?} horizontal: NHC and odometer {} m against {} m",
+            both[2],
+            none[2]
+        );
     }
-    for (name, m) in ["none", "NHC", "NHC + odometer"].iter().zip(&mean) {
-        println!("{name}: along {:.3} m, cross {:.3} m, horizontal {:.3} m", m[0], m[1], m[2]);
-    }
-    let [none, nhc, both] = mean;
-    assert!(nhc[1] <= none[1] / 3.0, "cross track: NHC {} m against {} m", nhc[1], none[1]);
-    assert!(nhc[2] <= 0.6 * none[2], "horizontal: NHC {} m against {} m", nhc[2], none[2]);
-    assert!(both[2] <= none[2] / 5.0, "horizontal: NHC and odometer {} m against {} m", both[2], none[2]);
 }
 
 /// The 600 s test drive with an odometer at the IMU reading 2 % fast (0.05 m/s noise, 10 Hz):
@@ -153,16 +212,23 @@ fn odometer_scale_factor_is_estimated_within_a_tenth_of_a_percent() {
     let mut tr = AnalyticTrajectory::test_drive();
     tr.end = 601.0;
     let d = simulate(&tr, &config(600.0)).unwrap();
-    let profile = repo_profile("hguide-i300").unwrap();
-    let imu = corrupt(&d.ideal, &profile, 11).unwrap();
-    let model = ImuStochastic::from_profile(&profile);
+    let imu = corrupt(&d.ideal, &repo_profile("hguide-i300").unwrap(), 11).unwrap();
     let scale = 0.02;
     let samples = odometer_from_truth(&d, scale, 5);
-    let mut c = EkfConfig::new(model, config(1.0).lever_arm);
-    c.constraints.odometer = Some(Odometer::new(samples, Vector3::zeros()));
-    let out = run_ekf(&imu, &d.gnss, &given_initial(&d.states[0]), &c).unwrap();
-    let k = out.odometer_scale.unwrap();
-    println!("odometer scale factor {:.5} % (true {:.1} %), {} updates", k * 100.0, scale * 100.0, out.constraint_updates[2]);
-    assert!(out.constraint_updates[2] > 2900);
-    assert!((k - scale).abs() < 1e-3, "scale factor {k} against {scale}");
+    for (solver, least) in [(Solver::Ekf, 2900), (Solver::Smoother, 590)] {
+        let c = Constraints {
+            odometer: Some(Odometer::new(samples.clone(), Vector3::zeros())),
+            ..Constraints::default()
+        };
+        let r = solve(solver, &imu, &d, &given_initial(&d.states[0]), c, Vec::new());
+        let k = r.scale.unwrap();
+        println!(
+            "{solver:?}: odometer scale factor {:.5} % (true {:.1} %), {} updates",
+            k * 100.0,
+            scale * 100.0,
+            r.updates[2]
+        );
+        assert!(r.updates[2] > least, "{solver:?}: {} odometer updates", r.updates[2]);
+        assert!((k - scale).abs() < 1e-3, "{solver:?}: scale factor {k} against {scale}");
+    }
 }

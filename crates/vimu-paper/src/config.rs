@@ -76,8 +76,8 @@ pub struct NavConfig {
     /// lever arm would (the filter is told the reference's): rows `lowcost-uncalibrated/...`.
     #[serde(default)]
     pub uncalibrated_lowcost: bool,
-    /// Land-vehicle constraints of the EKF solvers (`vimu nav --nhc/--zupt/--odometer`): any of
-    /// nhc, zupt, odometer. The GTSAM smoother rows run without them.
+    /// Land-vehicle constraints of the solvers (`vimu nav --nhc/--zupt/--odometer`): any of
+    /// nhc, zupt, odometer (not applied to the pure INS).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub constraints: Vec<String>,
 }
