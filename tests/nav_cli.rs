@@ -320,17 +320,39 @@ fn vehicle_constraints_run_from_a_sequence_and_a_config_and_say_what_they_need()
     std::fs::create_dir_all(&seq).unwrap();
     sequence(&seq, 0.0);
     let nav = |extra: &[&str], out: &str| {
-        let mut a = vec!["nav", "--sequence", seq.to_str().unwrap(), "--imu", "lowcost", "--out"];
+        let mut a = vec![
+            "nav",
+            "--sequence",
+            seq.to_str().unwrap(),
+            "--imu",
+            "lowcost",
+            "--out",
+        ];
         let out = dir.join(out);
         let out_s = out.to_str().unwrap().to_string();
         a.push(&out_s);
         a.extend(extra);
         (vimu(&a), out)
     };
+    // The bias mapping: named in run.json, a wrong name says the right ones.
+    let (o, out) = nav(&["--bias-model", "lumped"], "lumped");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(run["bias_model"], "lumped", "{run}");
+    let (o, _) = nav(&["--bias-model", "flat"], "flat");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("use lumped or datasheet"),
+        "{err}"
+    );
     // Without an odometer in meta.toml: --odometer says where it comes from.
     let (o, _) = nav(&["--odometer"], "no-odo");
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("--odometer needs wheel speeds"), "{err}");
+    assert!(
+        !o.status.success() && err.contains("--odometer needs wheel speeds"),
+        "{err}"
+    );
     let (o, _) = nav(&["--nhc", "--solver", "ins"], "ins");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("need a filter"), "{err}");
@@ -350,7 +372,17 @@ fn vehicle_constraints_run_from_a_sequence_and_a_config_and_say_what_they_need()
     });
     Sequence::write_meta(&seq, &meta).unwrap();
     let (o, out) = nav(
-        &["--nhc", "--zupt", "--odometer", "--solver", "ekf-rts", "--outage-every", "30", "--outage-length", "10"],
+        &[
+            "--nhc",
+            "--zupt",
+            "--odometer",
+            "--solver",
+            "ekf-rts",
+            "--outage-every",
+            "30",
+            "--outage-length",
+            "10",
+        ],
         "seq-odo",
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -391,6 +423,9 @@ fn vehicle_constraints_run_from_a_sequence_and_a_config_and_say_what_they_need()
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let run: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
-    assert!((run["odometer_scale_factor"].as_f64().unwrap() - 0.01).abs() < 2e-3, "{run}");
+    assert!(
+        (run["odometer_scale_factor"].as_f64().unwrap() - 0.01).abs() < 2e-3,
+        "{run}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

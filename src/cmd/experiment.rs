@@ -190,6 +190,7 @@ fn airborne(a: AirborneArgs) -> Result<()> {
                 error_model: model_kind,
                 smoother_mode: "batch",
                 constraints: &[],
+                bias_model: None,
             };
             nav(&seq, &r, &out)
         })?;

@@ -6,11 +6,11 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use vimu_io::ImuRole;
 use vimu_nav::pipeline::{
-    ImuChoice, InitMode, RecordingConfig, RunSpec, Solver, VehicleOptions, eval_solutions, load_profile, load_truth,
-    scenario_from_files, scenario_from_sequence_as, write_outputs,
+    ImuChoice, InitMode, RecordingConfig, RunSpec, Solver, VehicleOptions, eval_solutions, load_profile,
+    load_truth, scenario_from_files, scenario_from_sequence_as, write_outputs,
 };
 use vimu_nav::recording::HeadingOffsetSetting;
-use vimu_nav::{EarthHandling, ImuStochastic, InputConfig, SolveMode, read_solution};
+use vimu_nav::{BiasMapping, EarthHandling, ImuStochastic, InputConfig, SolveMode, read_solution};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -49,6 +49,12 @@ pub struct Args {
     /// profile file, or `config` (the noise in --config). Default: lowcost, or the config's.
     #[arg(long)]
     error_model: Option<String>,
+    /// How the profile's bias terms become the filter's Gauss-Markov bias: lumped (the
+    /// instability's terms in one GM, rate random walk added) or datasheet (KF-GINS: the
+    /// bias instability with a 1 h correlation time). Default: the one that navigated best on
+    /// held-out simulated sequences (docs/nav.md).
+    #[arg(long)]
+    bias_model: Option<String>,
     #[arg(long, required_unless_present = "print_config")]
     out: Option<PathBuf>,
     /// Withhold GNSS for --outage-length s at the end of every --outage-every s.
@@ -155,6 +161,11 @@ pub fn run(a: Args) -> Result<()> {
             "lowcost".into()
         }
     });
+    if model_name == "config" && a.bias_model.is_some() {
+        bail!(
+            "--bias-model applies to a profile named by --error-model; the noise of --config uses the default mapping"
+        );
+    }
     let model: ImuStochastic = if model_name == "config" {
         match (&a.config, scn.model) {
             (Some(_), Some(m)) => m,
@@ -167,7 +178,12 @@ pub fn run(a: Args) -> Result<()> {
             ),
         }
     } else {
-        ImuStochastic::from_profile(&load_profile(&model_name)?)
+        let mapping = match a.bias_model.as_deref() {
+            None => BiasMapping::DEFAULT,
+            Some(m) => BiasMapping::parse(m)
+                .with_context(|| format!("--bias-model {m:?}: use {}", BiasMapping::NAMES.join(" or ")))?,
+        };
+        ImuStochastic::from_profile_with(&load_profile(&model_name)?, mapping)
     };
     let heading_note = match heading {
         HeadingOffsetSetting::Given(d) => (d != 0.0).then(|| format!("given {d} deg")),
@@ -212,6 +228,12 @@ pub fn run(a: Args) -> Result<()> {
         ("command", std::env::args().collect::<Vec<_>>().join(" ")),
         ("solver", a.solver.clone()),
         ("error_model", model_name.clone()),
+        (
+            "bias_model",
+            a.bias_model
+                .clone()
+                .unwrap_or_else(|| BiasMapping::DEFAULT.name().into()),
+        ),
         ("init", format!("{init:?}")),
         ("geometry", a.geometry.clone().unwrap_or_else(|| "own".into())),
         ("heading_offset", heading_note.unwrap_or_else(|| "none".into())),

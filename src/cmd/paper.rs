@@ -177,6 +177,8 @@ pub(crate) struct NavRun<'a> {
     pub smoother_mode: &'a str,
     /// Vehicle constraints (nhc, zupt, odometer), applied where the solver has them (not ins).
     pub constraints: &'a [String],
+    /// `--bias-model`, where given.
+    pub bias_model: Option<&'a str>,
 }
 
 pub(crate) fn nav(seq: &Path, r: &NavRun, out: &Path) -> Result<()> {
@@ -187,8 +189,12 @@ pub(crate) fn nav(seq: &Path, r: &NavRun, out: &Path) -> Result<()> {
         error_model,
         smoother_mode,
         constraints,
+        bias_model,
     } = *r;
     let mut geometry: Vec<&str> = geometry.map(|g| vec!["--geometry", g]).unwrap_or_default();
+    if let Some(b) = bias_model {
+        geometry.extend(["--bias-model", b]);
+    }
     let flags: Vec<String> = constraints.iter().map(|c| format!("--{c}")).collect();
     if solver != "ins" {
         geometry.extend(flags.iter().map(String::as_str));
@@ -416,6 +422,7 @@ pub fn run(a: Args) -> Result<()> {
                         error_model: model_kind,
                         smoother_mode: &cfg.nav.smoother_mode,
                         constraints: &cfg.nav.constraints,
+                        bias_model: cfg.nav.bias_model.as_deref(),
                     },
                     &out,
                 )
@@ -603,6 +610,14 @@ fn gather(
             cfg.nav.constraints.join(" + ")
         )
     });
+    notes.push(format!(
+        "Bias model of the filters' stochastic models ([nav] bias_model, vimu nav --bias-model): {} \
+         (docs/nav.md, \"Stochastic model from a profile\").",
+        cfg.nav
+            .bias_model
+            .as_deref()
+            .unwrap_or(vimu_nav::BiasMapping::DEFAULT.name())
+    ));
     notes.push(
         "Same seed, same machine: the same tables. Another machine may differ in the last digits of the \
          model's numbers (libtorch's CPU kernels and thread count change float summation order); the \

@@ -27,8 +27,7 @@ pub mod validate;
 pub use error::{Error, Result};
 pub use sequence::{
     GnssEntry, GnssFix, GnssStatus, GnssWriter, ImuEntry, ImuKind, ImuRole, ImuWriter, OdometerEntry,
-    OdometerSample, Sequence,
-    SequenceMeta, TruthEntry, TruthSample, TruthWriter, read_gnss, read_imu, read_truth, write_gnss,
-    write_imu, write_truth,
+    OdometerSample, Sequence, SequenceMeta, TruthEntry, TruthSample, TruthWriter, read_gnss, read_imu,
+    read_truth, write_gnss, write_imu, write_truth,
 };
 pub use validate::{Finding, FindingKind, Strictness, ValidationConfig, ValidationReport};

@@ -158,17 +158,29 @@ impl Constraints {
     pub fn validate(&self) -> Result<(), NavError> {
         let bad = |what: String| Err(NavError::Input(what));
         if !(self.interval_s.is_finite() && self.interval_s >= 0.0) {
-            return bad(format!("constraint interval {} s is not a non-negative number", self.interval_s));
+            return bad(format!(
+                "constraint interval {} s is not a non-negative number",
+                self.interval_s
+            ));
         }
         if let Some(n) = &self.nhc
             && !(n.std.iter().all(|s| s.is_finite() && *s > 0.0) && n.point.iter().all(|x| x.is_finite()))
         {
-            return bad(format!("NHC deviations {:?} m/s must be positive and its point finite", n.std));
+            return bad(format!(
+                "NHC deviations {:?} m/s must be positive and its point finite",
+                n.std
+            ));
         }
         if let Some(z) = &self.zupt {
-            let ok = [z.window_s, z.gyro_threshold, z.accel_threshold, z.max_speed, z.vel_std]
-                .iter()
-                .all(|x| x.is_finite() && *x > 0.0)
+            let ok = [
+                z.window_s,
+                z.gyro_threshold,
+                z.accel_threshold,
+                z.max_speed,
+                z.vel_std,
+            ]
+            .iter()
+            .all(|x| x.is_finite() && *x > 0.0)
                 && z.rate_std.is_none_or(|r| r.is_finite() && r > 0.0);
             if !ok {
                 return bad("ZUPT window, thresholds and deviations must be positive".into());
@@ -184,12 +196,21 @@ impl Constraints {
             if o.samples.is_empty() {
                 return bad("the odometer has no samples".into());
             }
-            if let Some((k, s)) = o.samples.iter().enumerate().find(|(_, s)| !(s.t.is_finite() && s.speed.is_finite())) {
+            if let Some((k, s)) = o
+                .samples
+                .iter()
+                .enumerate()
+                .find(|(_, s)| !(s.t.is_finite() && s.speed.is_finite()))
+            {
                 return bad(format!("odometer sample {} (t = {} s) is not finite", k + 1, s.t));
             }
             for (k, w) in o.samples.windows(2).enumerate() {
                 if w[1].t <= w[0].t {
-                    return bad(format!("odometer sample {} (t = {} s) does not follow the one before", k + 2, w[1].t));
+                    return bad(format!(
+                        "odometer sample {} (t = {} s) does not follow the one before",
+                        k + 2,
+                        w[1].t
+                    ));
                 }
             }
         }
@@ -284,7 +305,9 @@ mod tests {
     /// The Jacobians against central differences of the exact point velocity.
     #[test]
     fn point_velocity_jacobians_match_finite_differences() {
-        let c = quat_from_rotvec(&Vector3::new(0.1, -0.2, 2.0)).to_rotation_matrix().into_inner();
+        let c = quat_from_rotvec(&Vector3::new(0.1, -0.2, 2.0))
+            .to_rotation_matrix()
+            .into_inner();
         let v = Vector3::new(8.0, -3.0, 0.4);
         let w = Vector3::new(0.02, -0.01, 0.15);
         let l = Vector3::new(-1.3, 0.2, 0.5);
@@ -317,7 +340,17 @@ mod tests {
                 }
             }
         }
-        assert!((pv.value - truth(Vector3::zeros(), Vector3::zeros(), Vector3::zeros(), Vector3::zeros())).norm() < 1e-12);
+        assert!(
+            (pv.value
+                - truth(
+                    Vector3::zeros(),
+                    Vector3::zeros(),
+                    Vector3::zeros(),
+                    Vector3::zeros()
+                ))
+            .norm()
+                < 1e-12
+        );
     }
 
     #[test]
@@ -350,10 +383,16 @@ mod tests {
         d.push(Vector3::zeros(), g);
         assert!(d.static_rate(&z, &Vector3::zeros()).is_some());
         d.push(Vector3::new(0.0, 0.0, 0.1), g);
-        assert!(d.static_rate(&z, &Vector3::zeros()).is_none(), "turning at 1.1 deg/s mean");
+        assert!(
+            d.static_rate(&z, &Vector3::zeros()).is_none(),
+            "turning at 1.1 deg/s mean"
+        );
         let mut d = StaticDetector::new(0.05, 0.01);
         for k in 0..5 {
-            d.push(Vector3::zeros(), g + Vector3::new(0.3 * (k as f64 - 2.0), 0.0, 0.0));
+            d.push(
+                Vector3::zeros(),
+                g + Vector3::new(0.3 * (k as f64 - 2.0), 0.0, 0.0),
+            );
         }
         assert!(d.static_rate(&z, &Vector3::zeros()).is_none(), "shaking");
     }

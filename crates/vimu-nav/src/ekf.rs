@@ -173,7 +173,12 @@ fn correct_state<const N: usize>(s: &mut NavState, dx: &VecN<N>) {
 }
 
 /// The KF-GINS continuous-time error dynamics at `s` with compensated rates `w`, `f` (body).
-fn system_matrix<const N: usize>(s: &NavState, w: &Vector3<f64>, f: &Vector3<f64>, m: &ImuStochastic) -> MatN<N> {
+fn system_matrix<const N: usize>(
+    s: &NavState,
+    w: &Vector3<f64>,
+    f: &Vector3<f64>,
+    m: &ImuStochastic,
+) -> MatN<N> {
     let mut fm = MatN::<N>::zeros();
     let r = radii(s.pos.lat);
     let (rmh, rnh) = (r.meridian + s.pos.h, r.prime_vertical + s.pos.h);
@@ -367,7 +372,11 @@ type Measurement3<const N: usize> = (Vector3<f64>, SMatrix<f64, 3, N>, Matrix3<f
 
 /// GNSS position: the IMU position moved to the antenna and back to the fix's time, minus the
 /// fix (NED m); `H = [I, 0, (Ĉ l)×, 0...]`, `R` from the fix's reported deviations.
-fn position_measurement<const N: usize>(s: &NavState, fix: &GnssFix, lever: &Vector3<f64>) -> Measurement3<N> {
+fn position_measurement<const N: usize>(
+    s: &NavState,
+    fix: &GnssFix,
+    lever: &Vector3<f64>,
+) -> Measurement3<N> {
     let cbn = s.att.to_rotation_matrix().into_inner();
     let cl = cbn * lever;
     let lag = s.t - fix.t;
@@ -436,7 +445,11 @@ fn use_fix<const N: usize>(
 
 /// The body-frame velocity of the point `l` (from the IMU) and its `H` rows over the state,
 /// at the compensated gyro rate `w_ib`.
-fn point_rows<const N: usize>(s: &NavState, w_ib: &Vector3<f64>, l: &Vector3<f64>) -> (Vector3<f64>, SMatrix<f64, 3, N>) {
+fn point_rows<const N: usize>(
+    s: &NavState,
+    w_ib: &Vector3<f64>,
+    l: &Vector3<f64>,
+) -> (Vector3<f64>, SMatrix<f64, 3, N>) {
     let cbn = s.att.to_rotation_matrix().into_inner();
     let w_in = earth_rate_ned(s.pos.lat) + transport_rate_ned(&s.pos, &s.vel_ned);
     let w_nb = w_ib - cbn.transpose() * w_in;
@@ -735,7 +748,9 @@ fn rts<const N: usize>(samples: &mut [NavSample], cps: &[Checkpoint<N>]) -> Resu
                 let x = nalgebra::DMatrix::from_column_slice(N, N, nx.p_minus.as_slice())
                     .lu()
                     .solve(&nalgebra::DMatrix::from_column_slice(N, N, rhs.as_slice()))
-                    .ok_or_else(|| NavError::Numerical("smoother: predicted covariance is singular".into()))?;
+                    .ok_or_else(|| {
+                        NavError::Numerical("smoother: predicted covariance is singular".into())
+                    })?;
                 MatN::<N>::from_column_slice(x.as_slice())
             }
         };

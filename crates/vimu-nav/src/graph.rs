@@ -206,14 +206,20 @@ fn check(problem: &GraphProblem) -> Result<(), GraphError> {
         let c = &e.vehicle;
         let pr_ok = |p: &PointRate| p.point.iter().chain(p.rate.iter()).all(|x| x.is_finite());
         let pos = |s: f64| s.is_finite() && s > 0.0;
-        if c.nhc.is_some_and(|(p, s)| !(pr_ok(&p) && s.iter().all(|x| pos(*x))))
+        if c.nhc
+            .is_some_and(|(p, s)| !(pr_ok(&p) && s.iter().all(|x| pos(*x))))
             || c.zupt.is_some_and(|s| !pos(s))
-            || c.odometer.is_some_and(|(p, u, s)| !(pr_ok(&p) && u.is_finite() && pos(s)))
+            || c.odometer
+                .is_some_and(|(p, u, s)| !(pr_ok(&p) && u.is_finite() && pos(s)))
         {
-            return Err(bad("vehicle constraint not finite or standard deviation not positive"));
+            return Err(bad(
+                "vehicle constraint not finite or standard deviation not positive",
+            ));
         }
         if c.odometer.is_some() && problem.odometer_scale_sigma.is_none_or(|s| !pos(s)) {
-            return Err(bad("odometer factor without a positive odometer scale-factor prior"));
+            return Err(bad(
+                "odometer factor without a positive odometer scale-factor prior",
+            ));
         }
     }
     Ok(())
@@ -382,18 +388,18 @@ impl PyGtsam {
                 .getattr("solve")?
                 .call(
                     (
-                    mode_s,
-                    p.gravity.as_slice().to_vec(),
-                    p.omega_coriolis.as_slice().to_vec(),
-                    noise,
-                    p.lever_arm.as_slice().to_vec(),
-                    init,
-                    init_sigma,
-                    times,
-                    imu_start,
-                    imu,
-                    gnss,
-                    guess,
+                        mode_s,
+                        p.gravity.as_slice().to_vec(),
+                        p.omega_coriolis.as_slice().to_vec(),
+                        noise,
+                        p.lever_arm.as_slice().to_vec(),
+                        init,
+                        init_sigma,
+                        times,
+                        imu_start,
+                        imu,
+                        gnss,
+                        guess,
                     ),
                     Some(&kw),
                 )?

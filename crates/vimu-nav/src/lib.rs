@@ -39,7 +39,7 @@ pub use input::{InitialState, InputConfig, Prepared, align_moving, outage_window
 pub use metrics::{ErrorSeries, Stats, Table, compare, gap_closed, improvement};
 pub use smoother::{EarthHandling, SmootherConfig, SmootherOutput, run_smoother};
 pub use solution::{NavSample, SampleStd, read_solution, write_solution};
-pub use stochastic::ImuStochastic;
+pub use stochastic::{BiasMapping, ImuStochastic};
 
 use std::path::PathBuf;
 

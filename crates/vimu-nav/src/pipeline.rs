@@ -15,6 +15,7 @@ use vimu_allan::SensorProfile;
 use vimu_core::{Euler, IncrementSample, NavState};
 use vimu_io::{GnssFix, ImuRole, Sequence, TruthSample};
 
+use crate::constraints::{Constraints, Nhc, Odometer, OdometerSample, Zupt};
 use crate::input::{
     InitialState, InputConfig, align_moving, mounting_dcm, outage_windows, prepare, to_vehicle_frame,
 };
@@ -23,7 +24,6 @@ use crate::plot::{Series, cdf_points, line_chart};
 pub use crate::recording::{RecordingConfig, scenario_from_files};
 use crate::smoother::{EarthHandling, SmootherConfig, run_smoother};
 use crate::solution::{NavSample, write_solution};
-use crate::constraints::{Constraints, Nhc, Odometer, OdometerSample, Zupt};
 use crate::{EkfConfig, ImuStochastic, NavError, PyGtsam, SolveMode, run_ekf, run_ins};
 
 /// Which solver.
@@ -96,12 +96,20 @@ pub struct VehicleOptions {
 impl VehicleOptions {
     /// `none`, or the constraints joined by `+` (`nhc+zupt+odometer`).
     pub fn label(&self) -> String {
-        let on: Vec<&str> = [(self.nhc, "nhc"), (self.zupt, "zupt"), (self.odometer, "odometer")]
-            .iter()
-            .filter(|x| x.0)
-            .map(|x| x.1)
-            .collect();
-        if on.is_empty() { "none".into() } else { on.join("+") }
+        let on: Vec<&str> = [
+            (self.nhc, "nhc"),
+            (self.zupt, "zupt"),
+            (self.odometer, "odometer"),
+        ]
+        .iter()
+        .filter(|x| x.0)
+        .map(|x| x.1)
+        .collect();
+        if on.is_empty() {
+            "none".into()
+        } else {
+            on.join("+")
+        }
     }
 
     /// The filter's constraints for a scenario: the odometer needs the scenario's samples.
@@ -233,7 +241,14 @@ pub fn scenario_from_sequence_as(
         Some(o) => {
             let point = Vector3::from(o.lever_arm_m) - imu_lever;
             let samples = seq.read_odometer().map_err(io)?.unwrap_or_default();
-            (point, Some(WheelSpeeds { samples, point, std: o.std_m_s }))
+            (
+                point,
+                Some(WheelSpeeds {
+                    samples,
+                    point,
+                    std: o.std_m_s,
+                }),
+            )
         }
         None => (-imu_lever, None),
     };

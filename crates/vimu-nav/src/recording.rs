@@ -482,7 +482,10 @@ fn vehicle_geometry(
                 x.t += o.time_offset_s;
             }
             if o.std_m_s.is_some_and(|x| !(x.is_finite() && x > 0.0)) {
-                return Err(NavError::Input(format!("[odometer] std_m_s {:?} must be positive", o.std_m_s)));
+                return Err(NavError::Input(format!(
+                    "[odometer] std_m_s {:?} must be positive",
+                    o.std_m_s
+                )));
             }
             Some(WheelSpeeds {
                 samples: s,

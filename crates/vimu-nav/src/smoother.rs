@@ -44,8 +44,8 @@ use vimu_core::earth::{
 use vimu_core::{Geodetic, IncrementSample, Mechanizer, NavState};
 use vimu_io::GnssFix;
 
-use crate::ekf::{EkfConfig, ImuErrors, Mat9, run_ekf};
 use crate::constraints::{Constraints, StaticDetector, Zupt};
+use crate::ekf::{EkfConfig, ImuErrors, Mat9, run_ekf};
 use crate::graph::{
     EpochConstraints, FactorGraphBackend, GnssPosition, GraphEpoch, GraphProblem, GraphSolution, GraphState,
     ImuMeasurement, ImuNoise, NavCovariance, PointRate, PriorSigmas, SolveMode,
@@ -333,7 +333,13 @@ fn build_problem(
         let vehicle = if e == 0 {
             EpochConstraints::default()
         } else {
-            epoch_constraints(&cfg.constraints, &input.incs()[idx - 1], rs.t, rs.vel_ned.norm(), at_rest[e])
+            epoch_constraints(
+                &cfg.constraints,
+                &input.incs()[idx - 1],
+                rs.t,
+                rs.vel_ned.norm(),
+                at_rest[e],
+            )
         };
         graph_epochs.push(GraphEpoch {
             t: rs.t,
@@ -386,7 +392,11 @@ fn build_problem(
 
 /// Whether the IMU is quiet over the ZUPT detector's window before each epoch (raw rates: the
 /// thresholds are far above any bias the guess could remove).
-fn static_epochs(incs: &[IncrementSample], epochs: &[(usize, Option<&GnssFix>)], zupt: Option<&Zupt>) -> Vec<bool> {
+fn static_epochs(
+    incs: &[IncrementSample],
+    epochs: &[(usize, Option<&GnssFix>)],
+    zupt: Option<&Zupt>,
+) -> Vec<bool> {
     let Some(z) = zupt else {
         return vec![false; epochs.len()];
     };
@@ -406,14 +416,24 @@ fn static_epochs(incs: &[IncrementSample], epochs: &[(usize, Option<&GnssFix>)],
 
 /// The constraint factors of one epoch at time `t` after the increment `last`, the guess
 /// moving at `speed`.
-fn epoch_constraints(c: &Constraints, last: &IncrementSample, t: f64, speed: f64, quiet: bool) -> EpochConstraints {
+fn epoch_constraints(
+    c: &Constraints,
+    last: &IncrementSample,
+    t: f64,
+    speed: f64,
+    quiet: bool,
+) -> EpochConstraints {
     let rate = last.dtheta / last.dt;
     let odo = c.odometer.as_ref().and_then(|o| o.speed_at(t).map(|u| (o, u)));
-    let at_rest = c.zupt.as_ref().is_some_and(|z| {
-        quiet && speed < z.max_speed && odo.is_none_or(|(_, u)| u.abs() < z.max_speed)
-    });
+    let at_rest = c
+        .zupt
+        .as_ref()
+        .is_some_and(|z| quiet && speed < z.max_speed && odo.is_none_or(|(_, u)| u.abs() < z.max_speed));
     EpochConstraints {
-        nhc: c.nhc.as_ref().map(|n| (PointRate { point: n.point, rate }, n.std)),
+        nhc: c
+            .nhc
+            .as_ref()
+            .map(|n| (PointRate { point: n.point, rate }, n.std)),
         zupt: c.zupt.as_ref().filter(|_| at_rest).map(|z| z.vel_std),
         odometer: odo.map(|(o, u)| (PointRate { point: o.point, rate }, u, o.std)),
     }
@@ -559,7 +579,11 @@ pub fn run_smoother(
         constraint_factors: [
             problem.epochs.iter().filter(|e| e.vehicle.nhc.is_some()).count(),
             problem.epochs.iter().filter(|e| e.vehicle.zupt.is_some()).count(),
-            problem.epochs.iter().filter(|e| e.vehicle.odometer.is_some()).count(),
+            problem
+                .epochs
+                .iter()
+                .filter(|e| e.vehicle.odometer.is_some())
+                .count(),
         ],
         odometer_scale: sol.odometer_scale,
         graph_error: sol.error,

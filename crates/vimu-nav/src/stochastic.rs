@@ -25,6 +25,44 @@ use vimu_allan::units::{acc_from_mg, rate_from_deg_h};
 /// Correlation time of the scale-factor states, s (KF-GINS: 4 h).
 pub const SCALE_CORR_TIME_S: f64 = 4.0 * 3600.0;
 
+/// Correlation time of the bias in the datasheet mapping, s (KF-GINS's usual 1 h).
+pub const DATASHEET_CORR_TIME_S: f64 = 3600.0;
+
+/// How a profile's bias terms become the filter's one Gauss-Markov state per axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BiasMapping {
+    /// The Gauss-Markov terms that realize the bias instability lumped into one (total
+    /// variance, variance-weighted correlation time), the rate random walk added to its driving
+    /// noise; initial variance turn-on² + the GM variance. Exact for a one-term GM profile.
+    Lumped,
+    /// KF-GINS's datasheet tuning: the bias instability `B` as the GM's σ with one correlation
+    /// time of [`DATASHEET_CORR_TIME_S`] (`q = 2B²/T`, no rate random walk); initial variance
+    /// turn-on² + `B²`.
+    Datasheet,
+}
+
+impl BiasMapping {
+    /// What `--error-model PROFILE` uses (docs/nav.md, "The stochastic model from a profile").
+    pub const DEFAULT: BiasMapping = BiasMapping::Datasheet;
+
+    pub const NAMES: [&str; 2] = ["lumped", "datasheet"];
+
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "lumped" => Some(BiasMapping::Lumped),
+            "datasheet" => Some(BiasMapping::Datasheet),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            BiasMapping::Lumped => "lumped",
+            BiasMapping::Datasheet => "datasheet",
+        }
+    }
+}
+
 /// One triad (gyro or accelerometer) of the filter's IMU model, SI.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TriadModel {
@@ -70,6 +108,7 @@ fn triad(
     turn_on: [f64; 3],
     scale_ppm: [f64; 3],
     model: &vimu_allan::BiasInstabilityModel,
+    mapping: BiasMapping,
 ) -> TriadModel {
     let mut out = TriadModel {
         white: Vector3::from(white),
@@ -81,6 +120,13 @@ fn triad(
         scale_tau: SCALE_CORR_TIME_S,
     };
     for i in 0..3 {
+        if mapping == BiasMapping::Datasheet {
+            out.bias_tau[i] = DATASHEET_CORR_TIME_S;
+            out.bias_std[i] = bi[i];
+            out.bias_q[i] = 2.0 * bi[i] * bi[i] / DATASHEET_CORR_TIME_S;
+            out.bias_init_std[i] = (turn_on[i] * turn_on[i] + bi[i] * bi[i]).sqrt();
+            continue;
+        }
         let terms = bias_instability_terms(bi[i], model);
         let var: f64 = terms.iter().map(|(_, s)| s * s).sum();
         if var > 0.0 {
@@ -94,8 +140,14 @@ fn triad(
 }
 
 impl ImuStochastic {
-    /// The model a profile implies (see the module documentation).
+    /// The model a profile implies with the default bias mapping (see the module
+    /// documentation).
     pub fn from_profile(p: &SensorProfile) -> Self {
+        Self::from_profile_with(p, BiasMapping::DEFAULT)
+    }
+
+    /// The model a profile implies with the given bias mapping.
+    pub fn from_profile_with(p: &SensorProfile, mapping: BiasMapping) -> Self {
         let (g, a) = (p.gyro.noise.si(), p.accel.noise.si());
         ImuStochastic {
             gyro: triad(
@@ -105,6 +157,7 @@ impl ImuStochastic {
                 p.gyro.turn_on_bias_deg_h.map(rate_from_deg_h),
                 p.gyro.scale_factor_ppm,
                 &p.gyro.bias_instability_model,
+                mapping,
             ),
             accel: triad(
                 a.n,
@@ -113,6 +166,7 @@ impl ImuStochastic {
                 p.accel.turn_on_bias_mg.map(acc_from_mg),
                 p.accel.scale_factor_ppm,
                 &p.accel.bias_instability_model,
+                mapping,
             ),
         }
     }
@@ -172,7 +226,7 @@ corr_time_s = 250.0
 vrw_m_s_sqrt_h = [0.06, 0.06, 0.06]
 "#,
         );
-        let m = ImuStochastic::from_profile(&p);
+        let m = ImuStochastic::from_profile_with(&p, BiasMapping::Lumped);
         let terms = bias_instability_terms(
             rate_from_deg_h(5.0),
             &BiasInstabilityModel::GaussMarkov { corr_time_s: 250.0 },
@@ -191,6 +245,20 @@ vrw_m_s_sqrt_h = [0.06, 0.06, 0.06]
         assert!((m.gyro.scale_std.x - 1e-4).abs() < 1e-15);
         // No accelerometer bias terms: zero bias std, zero driving noise.
         assert_eq!(m.accel.bias_q, Vector3::zeros());
+
+        // The datasheet mapping: B itself with one hour, whatever the profile's GM says.
+        let d = ImuStochastic::from_profile_with(&p, BiasMapping::Datasheet);
+        let b = rate_from_deg_h(5.0);
+        assert_eq!(d.gyro.bias_tau.x, DATASHEET_CORR_TIME_S);
+        assert!((d.gyro.bias_std.z - b).abs() < 1e-18);
+        assert!((d.gyro.bias_q.y - 2.0 * b * b / 3600.0).abs() < 1e-12 * b * b);
+        assert!((d.gyro.bias_init_std.x - (rate_from_deg_h(2.0).powi(2) + b * b).sqrt()).abs() < 1e-18);
+        assert_eq!((d.gyro.white, d.gyro.scale_std), (m.gyro.white, m.gyro.scale_std));
+        assert_eq!(
+            ImuStochastic::from_profile(&p),
+            d,
+            "the default is the datasheet mapping"
+        );
     }
 
     #[test]

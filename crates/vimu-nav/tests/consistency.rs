@@ -8,8 +8,8 @@ use vimu_allan::SensorProfile;
 use vimu_core::IncrementSample;
 use vimu_nav::sim::{SimConfig, SimData, corrupt, nav_error, perturbed_initial, simulate_drive};
 use vimu_nav::{
-    EkfConfig, ImuStochastic, InitialState, PyGtsam, SmootherConfig, SolveMode, metrics::interpolate,
-    run_ekf, run_smoother,
+    BiasMapping, EkfConfig, ImuStochastic, InitialState, PyGtsam, SmootherConfig, SolveMode,
+    metrics::interpolate, run_ekf, run_smoother,
 };
 
 /// A tactical-MEMS-like sensor whose errors are exactly of the filter's model class: white
@@ -151,7 +151,7 @@ fn drive(seconds: f64) -> (SimConfig, SimData) {
 fn check(seconds: f64, runs: u64) {
     let (cfg, d) = drive(seconds);
     let profile = SensorProfile::from_toml_str(PROFILE).unwrap();
-    let model = ImuStochastic::from_profile(&profile);
+    let model = ImuStochastic::from_profile_with(&profile, BiasMapping::Lumped);
     let (inside, mean) = nees(&d, &profile, model, runs, cfg.lever_arm);
     // Times are correlated, so a 95 % band per time is not met at exactly 95 %: ask for 70 %
     // of the times and the grand mean within 20 % of the 9 degrees of freedom.
@@ -224,7 +224,7 @@ struct SmootherRuns {
 }
 
 fn smoother_runs(d: &SimData, profile: &SensorProfile, runs: u64, mode: SolveMode) -> SmootherRuns {
-    let model = ImuStochastic::from_profile(profile);
+    let model = ImuStochastic::from_profile_with(profile, BiasMapping::Lumped);
     let mut out = SmootherRuns::default();
     for r in 0..runs {
         let imu = corrupt(&d.ideal, profile, 3000 + r).unwrap();

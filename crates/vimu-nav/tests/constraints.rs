@@ -3,14 +3,14 @@
 //! factor.
 
 use nalgebra::Vector3;
+use vimu_core::IncrementSample;
 use vimu_core::traj::{AnalyticTrajectory, Signal, Turntable};
 use vimu_core::{Euler, Geodetic};
 use vimu_nav::metrics::interpolate;
 use vimu_nav::sim::{SimConfig, SimData, corrupt, given_initial, nav_error, repo_profile, simulate};
-use vimu_core::IncrementSample;
 use vimu_nav::{
-    Constraints, EkfConfig, ImuStochastic, InitialState, Nhc, Odometer, OdometerSample, PyGtsam, SmootherConfig,
-    Zupt, run_ekf, run_smoother,
+    BiasMapping, Constraints, EkfConfig, ImuStochastic, InitialState, Nhc, Odometer, OdometerSample, PyGtsam,
+    SmootherConfig, Zupt, run_ekf, run_smoother,
 };
 
 #[derive(Clone, Copy, Debug)]
@@ -35,7 +35,11 @@ fn solve(
     constraints: Constraints,
     outages: Vec<(f64, f64)>,
 ) -> Run {
-    let model = ImuStochastic::from_profile(&repo_profile("hguide-i300").unwrap());
+    // The lumped mapping: the i300's bias instability as simulated (its terms of 1 s to 3000 s
+    // in one Gauss-Markov of 243 s). The default datasheet mapping (one hour) lets the forward
+    // accelerometer's bias drift unmodelled: on the straight drive the along-track error after
+    // the outage doubles (docs/nav.md), which is the mapping's effect, not the constraints'.
+    let model = ImuStochastic::from_profile_with(&repo_profile("hguide-i300").unwrap(), BiasMapping::Lumped);
     let lever = config(1.0).lever_arm;
     match solver {
         Solver::Ekf => {
@@ -71,7 +75,12 @@ fn config(duration_s: f64) -> SimConfig {
 }
 
 /// The estimate's error (δr, δv, φ) at each true state from `from` s on, every `every` s.
-fn errors(d: &SimData, out: &[vimu_nav::NavSample], from: f64, every: f64) -> Vec<(f64, nalgebra::SVector<f64, 9>)> {
+fn errors(
+    d: &SimData,
+    out: &[vimu_nav::NavSample],
+    from: f64,
+    every: f64,
+) -> Vec<(f64, nalgebra::SVector<f64, 9>)> {
     let t0 = d.states[0].t;
     let step = (every * 100.0).round() as usize;
     d.states
@@ -104,9 +113,19 @@ fn zupt_holds_the_velocity_at_rest_through_a_300_s_outage() {
                 zupt: zupt.then(Zupt::default),
                 ..Constraints::default()
             };
-            let r = solve(solver, &imu, &d, &given_initial(&d.states[0]), c, vec![(t0 + 60.0, t0 + 400.0)]);
+            let r = solve(
+                solver,
+                &imu,
+                &d,
+                &given_initial(&d.states[0]),
+                c,
+                vec![(t0 + 60.0, t0 + 400.0)],
+            );
             let e = errors(&d, &r.out, 60.0, 0.5);
-            let max_v = e.iter().map(|(_, x)| x.fixed_rows::<3>(3).norm()).fold(0.0, f64::max);
+            let max_v = e
+                .iter()
+                .map(|(_, x)| x.fixed_rows::<3>(3).norm())
+                .fold(0.0, f64::max);
             let end_pos = e.last().unwrap().1.fixed_rows::<2>(0).norm();
             (r.updates[1], max_v, end_pos)
         };
@@ -122,9 +141,18 @@ fn zupt_holds_the_velocity_at_rest_through_a_300_s_outage() {
             Solver::Smoother => 355,
         };
         assert!(updates >= least, "{solver:?}: {updates} ZUPT updates");
-        assert!(max_v < 0.01, "{solver:?}: velocity error {max_v} m/s over the outage");
-        assert!(end_pos < 0.1, "{solver:?}: position drift {end_pos} m at rest with ZUPT");
-        assert!(free_v > 0.1, "{solver:?}: without ZUPT the velocity drifts ({free_v} m/s), or the test proves nothing");
+        assert!(
+            max_v < 0.01,
+            "{solver:?}: velocity error {max_v} m/s over the outage"
+        );
+        assert!(
+            end_pos < 0.1,
+            "{solver:?}: position drift {end_pos} m at rest with ZUPT"
+        );
+        assert!(
+            free_v > 0.1,
+            "{solver:?}: without ZUPT the velocity drifts ({free_v} m/s), or the test proves nothing"
+        );
     }
 }
 
@@ -178,24 +206,48 @@ fn nhc_and_odometer_cut_the_horizontal_error_after_a_60_s_outage_on_a_straight_d
             for (k, mean) in mean.iter_mut().enumerate() {
                 let c = Constraints {
                     nhc: (k >= 1).then(|| Nhc::at(Vector3::zeros())),
-                    odometer: (k == 2).then(|| Odometer::new(odometer_from_truth(&d, 0.0, seed), Vector3::zeros())),
+                    odometer: (k == 2)
+                        .then(|| Odometer::new(odometer_from_truth(&d, 0.0, seed), Vector3::zeros())),
                     ..Constraints::default()
                 };
-                let r = solve(solver, &imu, &d, &given_initial(&d.states[0]), c, vec![(t0 + 180.0, t0 + 241.0)]);
+                let r = solve(
+                    solver,
+                    &imu,
+                    &d,
+                    &given_initial(&d.states[0]),
+                    c,
+                    vec![(t0 + 180.0, t0 + 241.0)],
+                );
                 // The last second of the outage, which runs to the end of the data (a smoother
                 // would otherwise bridge it from the fix at 240 s).
                 let e = errors(&d, &r.out, 239.0, 1.0)[0].1;
-                for (m, v) in mean.iter_mut().zip([e[0].abs(), e[1].abs(), e.fixed_rows::<2>(0).norm()]) {
+                for (m, v) in mean
+                    .iter_mut()
+                    .zip([e[0].abs(), e[1].abs(), e.fixed_rows::<2>(0).norm()])
+                {
                     *m += v / 5.0;
                 }
             }
         }
         for (name, m) in ["none", "NHC", "NHC + odometer"].iter().zip(&mean) {
-            println!("{solver:?} {name}: along {:.3} m, cross {:.3} m, horizontal {:.3} m", m[0], m[1], m[2]);
+            println!(
+                "{solver:?} {name}: along {:.3} m, cross {:.3} m, horizontal {:.3} m",
+                m[0], m[1], m[2]
+            );
         }
         let [none, nhc, both] = mean;
-        assert!(nhc[1] <= none[1] / 3.0, "{solver:?} cross track: NHC {} m against {} m", nhc[1], none[1]);
-        assert!(nhc[2] <= 0.6 * none[2], "{solver:?} horizontal: NHC {} m against {} m", nhc[2], none[2]);
+        assert!(
+            nhc[1] <= none[1] / 3.0,
+            "{solver:?} cross track: NHC {} m against {} m",
+            nhc[1],
+            none[1]
+        );
+        assert!(
+            nhc[2] <= 0.6 * none[2],
+            "{solver:?} horizontal: NHC {} m against {} m",
+            nhc[2],
+            none[2]
+        );
         assert!(
             both[2] <= none[2] / 4.0,
             "{solver:?} horizontal: NHC and odometer {} m against {} m",
@@ -228,7 +280,14 @@ fn odometer_scale_factor_is_estimated_within_a_tenth_of_a_percent() {
             scale * 100.0,
             r.updates[2]
         );
-        assert!(r.updates[2] > least, "{solver:?}: {} odometer updates", r.updates[2]);
-        assert!((k - scale).abs() < 1e-3, "{solver:?}: scale factor {k} against {scale}");
+        assert!(
+            r.updates[2] > least,
+            "{solver:?}: {} odometer updates",
+            r.updates[2]
+        );
+        assert!(
+            (k - scale).abs() < 1e-3,
+            "{solver:?}: scale factor {k} against {scale}"
+        );
     }
 }

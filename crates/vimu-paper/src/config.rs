@@ -80,6 +80,10 @@ pub struct NavConfig {
     /// nhc, zupt, odometer (not applied to the pure INS).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub constraints: Vec<String>,
+    /// `vimu nav --bias-model` (lumped or datasheet); absent: vimu nav's default (datasheet
+    /// since the measurement in docs/nav.md; the studies of docs/paper.md before it ran lumped).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bias_model: Option<String>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -121,6 +125,7 @@ impl PaperConfig {
                 smoother_mode: "batch".into(),
                 uncalibrated_lowcost: false,
                 constraints: Vec::new(),
+                bias_model: None,
             },
             finetune: None,
             figures: FigureConfig { window_length: 0.2 },
@@ -195,6 +200,11 @@ impl PaperConfig {
                 return Err(format!("nav.constraints: {c:?} is not nhc, zupt or odometer"));
             }
         }
+        if let Some(b) = &self.nav.bias_model
+            && !["lumped", "datasheet"].contains(&b.as_str())
+        {
+            return Err(format!("nav.bias_model {b:?}: use lumped or datasheet"));
+        }
         for s in &self.nav.solvers {
             if !["ins", "ekf", "ekf-rts", "smoother"].contains(&s.as_str()) {
                 return Err(format!("nav.solvers: {s:?} is not ins, ekf, ekf-rts or smoother"));
@@ -248,7 +258,9 @@ mod tests {
         c.nav.constraints = vec!["nhc".into(), "odometer".into()];
         assert_eq!(PaperConfig::from_toml(&c.to_toml(), "ok.toml").unwrap(), c);
         c.nav.constraints.push("wheels".into());
-        let err = PaperConfig::from_toml(&c.to_toml(), "my.toml").unwrap_err().to_string();
+        let err = PaperConfig::from_toml(&c.to_toml(), "my.toml")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("nav.constraints") && err.contains("wheels"), "{err}");
         let err = PaperConfig::from_toml("seed = 1\nbogus = 2\n", "x.toml")
             .unwrap_err()

@@ -381,7 +381,11 @@ pub fn simulate_sequence(
     let mut odometer = sc
         .odometer
         .map(|o| {
-            crate::odometer::OdometerSim::new(o, derive_seed(sc.seed, STREAM_ODOMETER), &out.join(ODOMETER_FILE))
+            crate::odometer::OdometerSim::new(
+                o,
+                derive_seed(sc.seed, STREAM_ODOMETER),
+                &out.join(ODOMETER_FILE),
+            )
         })
         .transpose()?;
     let steps_per_odometer = sc

@@ -22,7 +22,13 @@ fn odometer_adds_its_file_leaves_the_other_files_unchanged_and_reads_the_axle_sp
     let (a, b) = (tmp("odo-a"), tmp("odo-b"));
     vimu_sim::simulate_sequence(&plain, &ctx(), &a, 25.0, &mut |_| {}).unwrap();
     vimu_sim::simulate_sequence(&with, &ctx(), &b, 25.0, &mut |_| {}).unwrap();
-    for f in ["imu_lowcost.csv", "imu_reference.csv", "imu_ideal.csv", "gnss.csv", "truth.csv"] {
+    for f in [
+        "imu_lowcost.csv",
+        "imu_reference.csv",
+        "imu_ideal.csv",
+        "gnss.csv",
+        "truth.csv",
+    ] {
         assert!(
             std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(),
             "{f} changed with the odometer"
@@ -46,7 +52,11 @@ fn odometer_adds_its_file_leaves_the_other_files_unchanged_and_reads_the_axle_sp
         (c.inverse() * s.vel_ned).x
     };
     // Parked: zero within the sensor's noise and resolution.
-    let rest: Vec<f64> = odo.iter().filter(|s| s.t > 1.0 && s.t < 7.0).map(|s| s.speed).collect();
+    let rest: Vec<f64> = odo
+        .iter()
+        .filter(|s| s.t > 1.0 && s.t < 7.0)
+        .map(|s| s.speed)
+        .collect();
     let rms = (rest.iter().map(|x| x * x).sum::<f64>() / rest.len() as f64).sqrt();
     assert!(rms < 0.04, "parked: RMS {rms} m/s");
     // Driving straight above 5 m/s: the ratio to the truth's forward speed is 1 + k and the
@@ -60,7 +70,10 @@ fn odometer_adds_its_file_leaves_the_other_files_unchanged_and_reads_the_axle_sp
     ratios.sort_by(f64::total_cmp);
     let median = ratios[ratios.len() / 2];
     println!("scale factor drawn {k:.5}, median ratio {median:.5}");
-    assert!((median - 1.0 - k).abs() < 0.02, "median ratio {median} against 1 + {k}");
+    assert!(
+        (median - 1.0 - k).abs() < 0.02,
+        "median ratio {median} against 1 + {k}"
+    );
     for d in [a, b] {
         std::fs::remove_dir_all(d).ok();
     }

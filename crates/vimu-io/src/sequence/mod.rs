@@ -28,7 +28,9 @@ pub use imu::{
     INCREMENT_HEADER, ImuFile, ImuKind, ImuWriter, RATE_HEADER, TEMPERATURE_COLUMN, read_imu, read_imu_full,
     read_imu_with, write_imu, write_imu_with_temperature,
 };
-pub use odometer::{ODOMETER_HEADER, OdometerEntry, OdometerSample, OdometerWriter, read_odometer, write_odometer};
+pub use odometer::{
+    ODOMETER_HEADER, OdometerEntry, OdometerSample, OdometerWriter, read_odometer, write_odometer,
+};
 pub use truth::{TRUTH_HEADER, TruthSample, TruthWriter, read_truth, read_truth_with, write_truth};
 
 /// The metadata file of a sequence.
@@ -252,7 +254,9 @@ impl SequenceMeta {
         all.extend(self.truth.iter().map(|t| (t.file.as_str(), "truth")));
         if let Some(o) = &self.odometer {
             all.push((o.file.as_str(), "odometer"));
-            if !(o.lever_arm_m.iter().all(|x| x.is_finite()) && o.std_m_s.is_none_or(|s| s.is_finite() && s > 0.0)) {
+            if !(o.lever_arm_m.iter().all(|x| x.is_finite())
+                && o.std_m_s.is_none_or(|s| s.is_finite() && s > 0.0))
+            {
                 bad.push("odometer lever arm must be finite and its std_m_s positive".into());
             }
         }

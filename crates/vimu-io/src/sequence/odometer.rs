@@ -47,7 +47,12 @@ pub fn read_odometer(path: impl AsRef<Path>) -> Result<Vec<OdometerSample>> {
             continue;
         }
         if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-            ck.defect(FindingKind::NonFinite, Some(ln), || format!("value {x}"), Action::Dropped)?;
+            ck.defect(
+                FindingKind::NonFinite,
+                Some(ln),
+                || format!("value {x}"),
+                Action::Dropped,
+            )?;
             continue;
         }
         rows.push((ln, OdometerSample { t: v[0], speed: v[1] }));
