@@ -86,7 +86,10 @@ fn suite_shard_writes_its_sequences_only() {
     assert!(st.success());
     // Job 9 of 9 is the test sequence; no training sequence is in this shard.
     assert_eq!(files(&out), ["test"]);
-    assert_eq!(files(&out.join("test/Data09")), SEQUENCE_FILES);
+    // The suite's car has a wheel-speed sensor.
+    let mut expected: Vec<&str> = SEQUENCE_FILES.to_vec();
+    expected.insert(6, "odometer.csv");
+    assert_eq!(files(&out.join("test/Data09")), expected);
     std::fs::remove_dir_all(&out).ok();
 }
 

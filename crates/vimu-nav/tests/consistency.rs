@@ -84,6 +84,7 @@ fn nees(
     filter_model: ImuStochastic,
     runs: u64,
     lever: Vector3<f64>,
+    outages: &[(f64, f64)],
 ) -> (f64, f64) {
     let mut sums: Vec<f64> = Vec::new();
     let mut times: Vec<f64> = Vec::new();
@@ -100,6 +101,7 @@ fn nees(
         .unwrap();
         let mut cfg = EkfConfig::new(filter_model, lever);
         cfg.record_cov_every_s = Some(1.0);
+        cfg.outages = outages.to_vec();
         let out = run_ekf(&imu, &d.gnss, &init, &cfg).unwrap();
         if sums.is_empty() {
             sums = vec![0.0; out.covariances.len()];
@@ -148,11 +150,18 @@ fn drive(seconds: f64) -> (SimConfig, SimData) {
     (cfg, d)
 }
 
-fn check(seconds: f64, runs: u64) {
+/// `outage`: GNSS withheld for `(length)` s at the end of every `(every)` s.
+fn check(seconds: f64, runs: u64, outage: Option<(f64, f64)>) {
     let (cfg, d) = drive(seconds);
     let profile = SensorProfile::from_toml_str(PROFILE).unwrap();
     let model = ImuStochastic::from_profile_with(&profile, BiasMapping::Lumped);
-    let (inside, mean) = nees(&d, &profile, model, runs, cfg.lever_arm);
+    let outages = match outage {
+        Some((every, len)) => {
+            vimu_nav::outage_windows(d.states[0].t, d.states[d.states.len() - 1].t, every, len).unwrap()
+        }
+        None => Vec::new(),
+    };
+    let (inside, mean) = nees(&d, &profile, model, runs, cfg.lever_arm, &outages);
     // Times are correlated, so a 95 % band per time is not met at exactly 95 %: ask for 70 %
     // of the times and the grand mean within 20 % of the 9 degrees of freedom.
     assert!(
@@ -170,7 +179,7 @@ fn check(seconds: f64, runs: u64) {
     over.accel.bias_q /= 100.0;
     over.gyro.bias_init_std /= 10.0;
     over.accel.bias_init_std /= 10.0;
-    let (inside_over, mean_over) = nees(&d, &profile, over, runs.min(4), cfg.lever_arm);
+    let (inside_over, mean_over) = nees(&d, &profile, over, runs.min(4), cfg.lever_arm, &outages);
     assert!(
         inside_over < 0.5 && mean_over > 20.0,
         "overconfident filter passed: {inside_over} {mean_over}"
@@ -179,13 +188,20 @@ fn check(seconds: f64, runs: u64) {
 
 #[test]
 fn ekf_nees_within_chi_square_bounds_fast() {
-    check(120.0, 8);
+    check(120.0, 8, None);
 }
 
 #[test]
 #[ignore = "long Monte Carlo (about 10 min): cargo test -p vimu-nav --release -- --ignored"]
 fn ekf_nees_within_chi_square_bounds_long() {
-    check(600.0, 50);
+    check(600.0, 50, None);
+}
+
+/// The Monte Carlo: 50 runs of 600 s with GNSS outages of 30 s every 120 s.
+#[test]
+#[ignore = "long Monte Carlo (about 10 min): cargo test -p vimu-nav --release -- --ignored outages"]
+fn ekf_nees_within_chi_square_bounds_with_outages_long() {
+    check(600.0, 50, Some((120.0, 30.0)));
 }
 
 /// The smoother's model class: white noise and a Gauss-Markov bias whose correlation time is
