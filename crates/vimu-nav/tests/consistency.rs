@@ -129,11 +129,14 @@ fn nees(
         .filter(|(_, t)| **t >= 10.0)
         .map(|(a, _)| *a)
         .collect();
-    let inside = kept.iter().filter(|a| **a >= lo && **a <= hi).count() as f64 / kept.len() as f64;
+    let share = |f: &dyn Fn(f64) -> bool| kept.iter().filter(|a| f(**a)).count() as f64 / kept.len() as f64;
+    let inside = share(&|a| a >= lo && a <= hi);
     let mean = kept.iter().sum::<f64>() / kept.len() as f64;
     println!(
-        "runs {runs}: 95% band [{lo:.2}, {hi:.2}], inside {:.1} %, mean NEES {mean:.2}; per axis {}",
+        "runs {runs}: 95% band [{lo:.2}, {hi:.2}], inside {:.1} % (below {:.1} %, above {:.1} %), mean NEES {mean:.2}; per axis {}",
         100.0 * inside,
+        100.0 * share(&|a| a < lo),
+        100.0 * share(&|a| a > hi),
         axes.means()
     );
     (inside, mean)
