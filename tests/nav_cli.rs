@@ -395,6 +395,33 @@ fn vehicle_constraints_run_from_a_sequence_and_a_config_and_say_what_they_need()
     let k = run["odometer_scale_factor"].as_f64().unwrap();
     assert!((k - 0.01).abs() < 2e-3, "odometer scale factor {k}");
 
+    // Stamps on another time scale: no sample within the IMU's span is an error that says so.
+    let cfg = seq.join("shifted.toml");
+    std::fs::write(
+        &cfg,
+        "[imu]\nformat = \"vimu\"\nmounting_rpy_deg = \"forward-right-down\"\nrate_hz = 100.0\n\
+         [gnss]\nformat = \"vimu\"\nantenna_lever_arm_m = [0.3, 0.0, -1.0]\n\
+         [odometer]\nfile = \"odometer.csv\"\ntime_offset_s = 1000.0\n",
+    )
+    .unwrap();
+    let o = vimu(&[
+        "nav",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--imu",
+        seq.join("imu_lowcost.csv").to_str().unwrap(),
+        "--gnss",
+        seq.join("gnss.csv").to_str().unwrap(),
+        "--odometer",
+        "--out",
+        dir.join("shifted").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("no wheel-speed sample within the IMU's span"),
+        "{err}"
+    );
+
     // The same odometer through --config, its file relative to the configuration.
     let cfg = seq.join("rec.toml");
     std::fs::write(

@@ -126,6 +126,12 @@ impl VehicleOptions {
                         .into(),
                 )
             })?;
+            let (t0, t1) = (s.imu[0].t, s.imu[s.imu.len() - 1].t);
+            if !w.samples.iter().any(|x| x.t >= t0 && x.t <= t1) {
+                return Err(NavError::Input(format!(
+                    "--odometer: no wheel-speed sample within the IMU's span {t0:.3}..{t1:.3} s (the odometer's stamps must be on the GNSS time scale; [odometer] time_offset_s shifts them)"
+                )));
+            }
             let mut o = Odometer::new(w.samples.clone(), w.point);
             if let Some(sd) = w.std {
                 o.std = sd;
