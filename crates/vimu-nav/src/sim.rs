@@ -92,7 +92,20 @@ pub fn simulate<T: Trajectory>(tr: &T, cfg: &SimConfig) -> Result<SimData, NavEr
             ..TruthSample::from_point(&p)
         });
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let gnss = draw_gnss(&states, cfg, cfg.seed)?;
+    Ok(SimData {
+        ideal,
+        states,
+        truth,
+        gnss,
+    })
+}
+
+/// GNSS fixes at the antenna of true states sampled at the IMU rate, every
+/// `imu_rate_hz / gnss_rate_hz` states, with noise drawn from `seed` (a Monte Carlo draws a
+/// new realization per run).
+pub fn draw_gnss(states: &[NavState], cfg: &SimConfig, seed: u64) -> Result<Vec<GnssFix>, NavError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let every = (cfg.imu_rate_hz / cfg.gnss_rate_hz).round() as usize;
     let mut gnss = Vec::new();
     for s in states.iter().step_by(every.max(1)).skip(1) {
@@ -113,12 +126,7 @@ pub fn simulate<T: Trajectory>(tr: &T, cfg: &SimConfig) -> Result<SimData, NavEr
             std_vel: None,
         });
     }
-    Ok(SimData {
-        ideal,
-        states,
-        truth,
-        gnss,
-    })
+    Ok(gnss)
 }
 
 /// The increments a sensor with `profile` would give (unit drawn from `seed`): the mean rates

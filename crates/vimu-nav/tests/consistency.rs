@@ -6,7 +6,7 @@
 use nalgebra::Vector3;
 use vimu_allan::SensorProfile;
 use vimu_core::IncrementSample;
-use vimu_nav::sim::{SimConfig, SimData, corrupt, nav_error, perturbed_initial, simulate_drive};
+use vimu_nav::sim::{SimConfig, SimData, corrupt, draw_gnss, nav_error, perturbed_initial, simulate_drive};
 use vimu_nav::{
     BiasMapping, EkfConfig, ImuStochastic, InitialState, PyGtsam, SmootherConfig, SolveMode,
     metrics::interpolate, run_ekf, run_smoother,
@@ -83,7 +83,7 @@ fn nees(
     profile: &SensorProfile,
     filter_model: ImuStochastic,
     runs: u64,
-    lever: Vector3<f64>,
+    sim: &SimConfig,
     outages: &[(f64, f64)],
 ) -> (f64, f64) {
     let mut sums: Vec<f64> = Vec::new();
@@ -99,10 +99,13 @@ fn nees(
             2000 + r,
         )
         .unwrap();
-        let mut cfg = EkfConfig::new(filter_model, lever);
+        let mut cfg = EkfConfig::new(filter_model, sim.lever_arm);
         cfg.record_cov_every_s = Some(1.0);
         cfg.outages = outages.to_vec();
-        let out = run_ekf(&imu, &d.gnss, &init, &cfg).unwrap();
+        // Each run its own GNSS noise: with one realization for all runs the run mean at an
+        // epoch follows that realization instead of averaging it.
+        let gnss = draw_gnss(&d.states, sim, 5000 + r).unwrap();
+        let out = run_ekf(&imu, &gnss, &init, &cfg).unwrap();
         if sums.is_empty() {
             sums = vec![0.0; out.covariances.len()];
             times = out.covariances.iter().map(|c| c.0).collect();
@@ -153,8 +156,9 @@ fn drive(seconds: f64) -> (SimConfig, SimData) {
     (cfg, d)
 }
 
-/// `outage`: GNSS withheld for `(length)` s at the end of every `(every)` s.
-fn check(seconds: f64, runs: u64, outage: Option<(f64, f64)>) {
+/// `outage`: GNSS withheld for `(length)` s at the end of every `(every)` s; `min_inside`: the
+/// least fraction of epochs whose run-mean NEES lies inside the per-epoch 95 % band.
+fn check(seconds: f64, runs: u64, outage: Option<(f64, f64)>, min_inside: f64) {
     let (cfg, d) = drive(seconds);
     let profile = SensorProfile::from_toml_str(PROFILE).unwrap();
     let model = ImuStochastic::from_profile_with(&profile, BiasMapping::Lumped);
@@ -164,11 +168,12 @@ fn check(seconds: f64, runs: u64, outage: Option<(f64, f64)>) {
         }
         None => Vec::new(),
     };
-    let (inside, mean) = nees(&d, &profile, model, runs, cfg.lever_arm, &outages);
-    // Times are correlated, so a 95 % band per time is not met at exactly 95 %: ask for 70 %
-    // of the times and the grand mean within 20 % of the 9 degrees of freedom.
+    let (inside, mean) = nees(&d, &profile, model, runs, &cfg, &outages);
+    // Times are correlated, so a 95 % band per time is not met at exactly 95 % (and 8 runs
+    // are few): the tests ask for 70 % (fast) or the 90 % (50 runs of 600 s) of the
+    // times and the grand mean within 20 % of the 9 degrees of freedom.
     assert!(
-        inside >= 0.7,
+        inside >= min_inside,
         "only {:.1} % of times inside the band",
         100.0 * inside
     );
@@ -182,7 +187,7 @@ fn check(seconds: f64, runs: u64, outage: Option<(f64, f64)>) {
     over.accel.bias_q /= 100.0;
     over.gyro.bias_init_std /= 10.0;
     over.accel.bias_init_std /= 10.0;
-    let (inside_over, mean_over) = nees(&d, &profile, over, runs.min(4), cfg.lever_arm, &outages);
+    let (inside_over, mean_over) = nees(&d, &profile, over, runs.min(4), &cfg, &outages);
     assert!(
         inside_over < 0.5 && mean_over > 20.0,
         "overconfident filter passed: {inside_over} {mean_over}"
@@ -191,20 +196,20 @@ fn check(seconds: f64, runs: u64, outage: Option<(f64, f64)>) {
 
 #[test]
 fn ekf_nees_within_chi_square_bounds_fast() {
-    check(120.0, 8, None);
+    check(120.0, 8, None, 0.7);
 }
 
 #[test]
 #[ignore = "long Monte Carlo (about 10 min): cargo test -p vimu-nav --release -- --ignored"]
 fn ekf_nees_within_chi_square_bounds_long() {
-    check(600.0, 50, None);
+    check(600.0, 50, None, 0.9);
 }
 
 /// The Monte Carlo: 50 runs of 600 s with GNSS outages of 30 s every 120 s.
 #[test]
 #[ignore = "long Monte Carlo (about 10 min): cargo test -p vimu-nav --release -- --ignored outages"]
 fn ekf_nees_within_chi_square_bounds_with_outages_long() {
-    check(600.0, 50, Some((120.0, 30.0)));
+    check(600.0, 50, Some((120.0, 30.0)), 0.9);
 }
 
 /// The smoother's model class: white noise and a Gauss-Markov bias whose correlation time is
@@ -242,7 +247,13 @@ struct SmootherRuns {
     per_axis: PerAxis,
 }
 
-fn smoother_runs(d: &SimData, profile: &SensorProfile, runs: u64, mode: SolveMode) -> SmootherRuns {
+fn smoother_runs(
+    d: &SimData,
+    sim: &SimConfig,
+    profile: &SensorProfile,
+    runs: u64,
+    mode: SolveMode,
+) -> SmootherRuns {
     let model = ImuStochastic::from_profile_with(profile, BiasMapping::Lumped);
     let mut out = SmootherRuns::default();
     for r in 0..runs {
@@ -259,7 +270,8 @@ fn smoother_runs(d: &SimData, profile: &SensorProfile, runs: u64, mode: SolveMod
         .unwrap();
         let mut cfg = SmootherConfig::new(model, Vector3::new(0.5, -0.3, -1.2));
         cfg.mode = mode;
-        let o = run_smoother(&imu, &d.gnss, &init, &cfg, &PyGtsam).unwrap();
+        let gnss = draw_gnss(&d.states, sim, 6000 + r).unwrap();
+        let o = run_smoother(&imu, &gnss, &init, &cfg, &PyGtsam).unwrap();
         if out.times.is_empty() {
             out.times = o.covariances.iter().map(|c| c.0).collect();
             out.nees = vec![0.0; out.times.len()];
@@ -304,9 +316,9 @@ fn band(times: &[f64], sums: &[f64], runs: u64) -> (f64, f64) {
 
 /// `min_inside`: the least fraction of epochs inside the per-epoch band, where it is asked.
 fn check_smoother(seconds: f64, runs: u64, mode: SolveMode, min_inside: Option<f64>) {
-    let (_, d) = drive(seconds);
+    let (sim, d) = drive(seconds);
     let profile = SensorProfile::from_toml_str(SMOOTHER_PROFILE).unwrap();
-    let r = smoother_runs(&d, &profile, runs, mode);
+    let r = smoother_runs(&d, &sim, &profile, runs, mode);
     let (inside, mean) = band(&r.times, &r.nees, runs);
     let (inside_small, mean_small) = band(&r.times, &r.nees_small, runs);
     // The run-mean NEES over tenths of the drive: how it follows the manoeuvres.
@@ -367,10 +379,95 @@ fn isam2_marginals_nees_within_chi_square_bounds_fast() {
 #[test]
 #[ignore = "long Monte Carlo (about 3 min): cargo test -p vimu-nav --test consistency -- --ignored smoother"]
 fn smoother_marginals_nees_within_chi_square_bounds_long() {
-    // With 50 runs the per-epoch band (±1.2 about 9) is narrower than the swing of the NEES
-    // with the manoeuvres (means of 60 s windows from 7.4 to 10.7, repeating with the drive's
-    // 300 s period), so only half the epochs fall inside it (49.9 %); the EKF's long test
-    // does not meet its 70 % either (30.8 %, measured with this one). The grand mean, the
-    // 3-sigma share and the failure of too small deviations are asserted.
-    check_smoother(600.0, 50, SolveMode::Batch, None);
+    // 88.3 % of the epochs inside the band (±1.2 about 9) with every run's own GNSS noise
+    // (49.9 % while one realization served all runs); the attitude deviations are too small
+    // (docs/nav.md), so the 90 % is not asked of the smoother.
+    check_smoother(600.0, 50, SolveMode::Batch, Some(0.85));
+}
+
+/// The RTS pass (`ekf-rts`): its solution carries deviations, not the joint covariance, so
+/// per axis the mean of `e²/σ²` (1 when consistent) of position and velocity (N E D) and yaw
+/// (φ's down component against the yaw deviation; the drive's pitch stays within a few
+/// degrees), every second after the first 10 s, and the share of position and velocity errors
+/// within 3σ.
+fn rts_check(seconds: f64, runs: u64) -> ([f64; 7], f64) {
+    let (sim, d) = drive(seconds);
+    let profile = SensorProfile::from_toml_str(PROFILE).unwrap();
+    let model = ImuStochastic::from_profile_with(&profile, BiasMapping::Lumped);
+    let (mut sums, mut n, mut within, mut axes) = ([0.0; 7], 0usize, 0usize, 0usize);
+    for r in 0..runs {
+        let imu: Vec<IncrementSample> = corrupt(&d.ideal, &profile, 1000 + r).unwrap();
+        let init = perturbed_initial(
+            &d.states[0],
+            Vector3::repeat(0.3),
+            Vector3::repeat(0.05),
+            Vector3::new(0.1, 0.1, 0.5).map(f64::to_radians),
+            2000 + r,
+        )
+        .unwrap();
+        let mut cfg = EkfConfig::new(model, sim.lever_arm);
+        cfg.smooth = true;
+        let gnss = draw_gnss(&d.states, &sim, 5000 + r).unwrap();
+        let out = run_ekf(&imu, &gnss, &init, &cfg).unwrap();
+        for (s, truth) in out.samples.iter().zip(&d.states).step_by(100) {
+            if s.t - d.states[0].t < 10.0 {
+                continue;
+            }
+            let e = nav_error(&s.state(), truth);
+            let sd = s.std.unwrap();
+            let sig = [sd.pos_ned, sd.vel_ned];
+            for (k, v) in sig.iter().enumerate() {
+                for a in 0..3 {
+                    let x = e[3 * k + a] / v[a];
+                    sums[3 * k + a] += x * x;
+                    within += usize::from(x.abs() <= 3.0);
+                    axes += 1;
+                }
+            }
+            sums[6] += (e[8] / sd.rpy.z).powi(2);
+            n += 1;
+        }
+    }
+    (sums.map(|s| s / n as f64), within as f64 / axes as f64)
+}
+
+#[test]
+fn rts_deviations_match_the_errors_fast() {
+    let (m, within) = rts_check(120.0, 8);
+    println!(
+        "RTS, 8 runs of 120 s: e²/σ² pos {:.2} {:.2} {:.2} / vel {:.2} {:.2} {:.2} / yaw {:.2}; {:.2} % within 3 sigma",
+        m[0],
+        m[1],
+        m[2],
+        m[3],
+        m[4],
+        m[5],
+        m[6],
+        100.0 * within
+    );
+    for (a, x) in m[..6].iter().enumerate() {
+        assert!((0.5..=1.5).contains(x), "axis {a}: e²/σ² {x}");
+    }
+    assert!(within >= 0.97, "{within}");
+}
+
+#[test]
+#[ignore = "long Monte Carlo (about a minute): cargo test -p vimu-nav --release --test consistency -- --ignored rts"]
+fn rts_deviations_match_the_errors_long() {
+    let (m, within) = rts_check(600.0, 50);
+    println!(
+        "RTS, 50 runs of 600 s: e²/σ² pos {:.2} {:.2} {:.2} / vel {:.2} {:.2} {:.2} / yaw {:.2}; {:.2} % within 3 sigma",
+        m[0],
+        m[1],
+        m[2],
+        m[3],
+        m[4],
+        m[5],
+        m[6],
+        100.0 * within
+    );
+    for (a, x) in m[..6].iter().enumerate() {
+        assert!((0.8..=1.2).contains(x), "axis {a}: e²/σ² {x}");
+    }
+    assert!(within >= 0.99, "{within}");
 }
