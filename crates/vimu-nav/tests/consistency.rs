@@ -431,43 +431,31 @@ fn rts_check(seconds: f64, runs: u64) -> ([f64; 7], f64) {
     (sums.map(|s| s / n as f64), within as f64 / axes as f64)
 }
 
-#[test]
-fn rts_deviations_match_the_errors_fast() {
-    let (m, within) = rts_check(120.0, 8);
+/// Runs [`rts_check`], prints its figures and asserts `e²/σ²` of position and velocity within
+/// `range` and at least `min_within` of the errors within 3σ.
+fn rts_assert(seconds: f64, runs: u64, range: std::ops::RangeInclusive<f64>, min_within: f64) {
+    let (m, within) = rts_check(seconds, runs);
+    let f: Vec<String> = m.iter().map(|x| format!("{x:.2}")).collect();
     println!(
-        "RTS, 8 runs of 120 s: e²/σ² pos {:.2} {:.2} {:.2} / vel {:.2} {:.2} {:.2} / yaw {:.2}; {:.2} % within 3 sigma",
-        m[0],
-        m[1],
-        m[2],
-        m[3],
-        m[4],
-        m[5],
-        m[6],
+        "RTS, {runs} runs of {seconds} s: e²/σ² pos {} / vel {} / yaw {}; {:.2} % within 3 sigma",
+        f[..3].join(" "),
+        f[3..6].join(" "),
+        f[6],
         100.0 * within
     );
     for (a, x) in m[..6].iter().enumerate() {
-        assert!((0.5..=1.5).contains(x), "axis {a}: e²/σ² {x}");
+        assert!(range.contains(x), "axis {a}: e²/σ² {x}");
     }
-    assert!(within >= 0.97, "{within}");
+    assert!(within >= min_within, "{within}");
+}
+
+#[test]
+fn rts_deviations_match_the_errors_fast() {
+    rts_assert(120.0, 8, 0.5..=1.5, 0.97);
 }
 
 #[test]
 #[ignore = "long Monte Carlo (about a minute): cargo test -p vimu-nav --release --test consistency -- --ignored rts"]
 fn rts_deviations_match_the_errors_long() {
-    let (m, within) = rts_check(600.0, 50);
-    println!(
-        "RTS, 50 runs of 600 s: e²/σ² pos {:.2} {:.2} {:.2} / vel {:.2} {:.2} {:.2} / yaw {:.2}; {:.2} % within 3 sigma",
-        m[0],
-        m[1],
-        m[2],
-        m[3],
-        m[4],
-        m[5],
-        m[6],
-        100.0 * within
-    );
-    for (a, x) in m[..6].iter().enumerate() {
-        assert!((0.8..=1.2).contains(x), "axis {a}: e²/σ² {x}");
-    }
-    assert!(within >= 0.99, "{within}");
+    rts_assert(600.0, 50, 0.8..=1.2, 0.99);
 }
