@@ -73,8 +73,8 @@ pub struct Args {
     /// the rear axle (`[vehicle] nhc_point_m`, or the odometer's point).
     #[arg(long)]
     nhc: bool,
-    /// Zero-velocity updates at stops detected from the IMU, with zero-rate updates in the EKF
-    /// (ekf, ekf-rts, smoother).
+    /// Zero-velocity and zero-rate updates at stops detected from the IMU (ekf, ekf-rts,
+    /// smoother).
     #[arg(long)]
     zupt: bool,
     /// The wheel odometer of the sequence (`[odometer]` in meta.toml) or of --config, with its

@@ -67,6 +67,8 @@ pub struct EpochConstraints {
     pub nhc: Option<(PointRate, [f64; 2])>,
     /// At rest: zero velocity with this 1σ (m/s).
     pub zupt: Option<f64>,
+    /// At rest: the gyro bias is this window-mean rate less the Earth rate (rad/s), 1σ (rad/s).
+    pub zaru: Option<(Vector3<f64>, f64)>,
     /// The odometer's speed `u` (m/s) at the point with its 1σ: `u = (1 + k) v_p,x`, `k` the
     /// problem's one scale-factor variable.
     pub odometer: Option<(PointRate, f64, f64)>,
@@ -209,6 +211,8 @@ fn check(problem: &GraphProblem) -> Result<(), GraphError> {
         if c.nhc
             .is_some_and(|(p, s)| !(pr_ok(&p) && s.iter().all(|x| pos(*x))))
             || c.zupt.is_some_and(|s| !pos(s))
+            || c.zaru
+                .is_some_and(|(b, s)| !(b.iter().all(|x| x.is_finite()) && pos(s)))
             || c.odometer
                 .is_some_and(|(p, u, s)| !(pr_ok(&p) && u.is_finite() && pos(s)))
         {
@@ -323,7 +327,7 @@ impl PyGtsam {
         let mut gnss = Vec::with_capacity(7 * p.epochs.len());
         // Per epoch: NHC [valid, w(3), l(3), σ_lat, σ_vert]; ZUPT [valid, σ]; odometer
         // [valid, u, w(3), l(3), σ].
-        let (mut nhc, mut zupt, mut odo) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut nhc, mut zupt, mut odo, mut zaru) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for e in &p.epochs {
             let c = &e.vehicle;
             let pr = |p: &PointRate| p.rate.iter().chain(p.point.iter()).copied().collect::<Vec<f64>>();
@@ -338,6 +342,10 @@ impl PyGtsam {
             zupt.extend(match c.zupt {
                 Some(s) => [1.0, s],
                 None => [0.0, 1.0],
+            });
+            zaru.extend(match c.zaru {
+                Some((b, s)) => [1.0, b.x, b.y, b.z, s],
+                None => [0.0, 0.0, 0.0, 0.0, 1.0],
             });
             match &c.odometer {
                 Some((p, u, s)) => {
@@ -382,6 +390,7 @@ impl PyGtsam {
             let kw = pyo3::types::PyDict::new(py);
             kw.set_item("nhc", nhc)?;
             kw.set_item("zupt", zupt)?;
+            kw.set_item("zaru", zaru)?;
             kw.set_item("odometer", odo)?;
             kw.set_item("scale_sigma", p.odometer_scale_sigma.unwrap_or(0.0))?;
             backend_module(py)?

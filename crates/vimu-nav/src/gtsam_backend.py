@@ -104,7 +104,7 @@ def epoch_covariances(joint, n):
 
 
 def solve(mode, gravity, coriolis, noise, lever_arm, init, init_sigma, epoch_t, imu_start, imu, gnss, guess=None,
-          nhc=None, zupt=None, odometer=None, scale_sigma=0.0):
+          nhc=None, zupt=None, odometer=None, scale_sigma=0.0, zaru=None):
     """init: [px,py,pz, vx,vy,vz, qw,qx,qy,qz, bgx,bgy,bgz, bax,bay,baz];
     init_sigma: [pos, vel, att, gyro bias, accel bias] (one sigma each, SI);
     imu: flat [dt, ax, ay, az, gx, gy, gz] * N; imu_start[k]: first IMU row between epoch
@@ -114,7 +114,8 @@ def solve(mode, gravity, coriolis, noise, lever_arm, init, init_sigma, epoch_t, 
     Vehicle constraints per epoch: nhc [valid, w(3), l(3), sigma_lat, sigma_vert], zupt
     [valid, sigma], odometer [valid, speed, w(3), l(3), sigma] (w the body rate, l the point
     from the IMU), with a zero-mean prior of scale_sigma on the one odometer scale factor O(0)
-    (used when > 0).
+    (used when > 0); zaru [valid, gyro bias(3), sigma] a prior on the gyro part of the bias
+    at a static epoch.
     Returns flat [px,py,pz, vx,vy,vz, qw,qx,qy,qz, bg(3), ba(3)] per epoch, the epochs'
     covariances (epoch_covariances), the final error and the odometer scale factor (or
     None)."""
@@ -125,6 +126,7 @@ def solve(mode, gravity, coriolis, noise, lever_arm, init, init_sigma, epoch_t, 
     n = len(epoch_t)
     nhc = np.zeros((n, 9)) if nhc is None else np.asarray(nhc, dtype=float).reshape(-1, 9)
     zupt = np.zeros((n, 2)) if zupt is None else np.asarray(zupt, dtype=float).reshape(-1, 2)
+    zaru = np.zeros((n, 5)) if zaru is None else np.asarray(zaru, dtype=float).reshape(-1, 5)
     odometer = np.zeros((n, 9)) if odometer is None else np.asarray(odometer, dtype=float).reshape(-1, 9)
 
     graph = gtsam.NonlinearFactorGraph()  # factors not yet handed to ISAM2
@@ -177,6 +179,11 @@ def solve(mode, gravity, coriolis, noise, lever_arm, init, init_sigma, epoch_t, 
             add(_nhc_factor(k, c[1:4].copy(), c[4:7].copy(), c[7:9].copy()))
         if zupt[k][0] > 0.5:
             add(gtsam.PriorFactorVector(V(k), np.zeros(3), gtsam.noiseModel.Isotropic.Sigma(3, zupt[k][1])))
+        if zaru[k][0] > 0.5:
+            # ConstantBias's tangent is [accelerometer, gyro]: the accelerometer part stays free.
+            sig = np.array([10.0] * 3 + [zaru[k][4]] * 3)
+            add(gtsam.PriorFactorConstantBias(B(k), gtsam.imuBias.ConstantBias(np.zeros(3), zaru[k][1:4].copy()),
+                                              gtsam.noiseModel.Diagonal.Sigmas(sig)))
         c = odometer[k]
         if c[0] > 0.5:
             add(_odometer_factor(k, c[1], c[2:5].copy(), c[5:8].copy(), c[8]))

@@ -6,7 +6,8 @@
 //! * [`stochastic`]: the filter's IMU error model from a vimu-allan sensor profile.
 //! * [`ekf`]: the 21-state loosely coupled error-state EKF (KF-GINS class) with optional RTS
 //!   smoothing, and the pure INS.
-//! * [`constraints`]: NHC, ZUPT/ZARU and a wheel odometer (22nd state) for the EKF.
+//! * [`constraints`]: NHC, ZUPT/ZARU and a wheel odometer (the EKF's 22nd state) for the EKF and
+//!   the smoother.
 //! * [`smoother`]: the factor-graph smoother on the real GTSAM 4.3 through [`graph`].
 //! * [`metrics`]: E/N/U and yaw/pitch/roll errors against truth, RMS / MAX / CEP95, the
 //!   improvement on the norm of three per-axis values (Table IV), CDFs, outage errors.

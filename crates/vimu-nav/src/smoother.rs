@@ -73,8 +73,8 @@ pub struct SmootherConfig {
     /// data after the last one) gets states without a fix, so that every output sample lies
     /// between two solved states that are close in time.
     pub epoch_interval_s: f64,
-    /// Land-vehicle constraints, as factors at the graph epochs (no ZARU: ZUPT only holds the
-    /// velocity) and in the forward EKF that gives the initial guess.
+    /// Land-vehicle constraints, as factors at the graph epochs and in the forward EKF that
+    /// gives the initial guess.
     pub constraints: Constraints,
 }
 
@@ -313,6 +313,7 @@ fn build_problem(
     let mut graph_epochs = Vec::with_capacity(epochs.len());
     let mut guess = Vec::with_capacity(epochs.len());
     let mut gnss_factors = 0;
+    let mut last_zaru = f64::NEG_INFINITY;
     for (e, &(idx, fix)) in epochs.iter().enumerate() {
         let rs = input.reference[idx];
         let (p, v, q) = tan.state(&rs.state());
@@ -330,7 +331,7 @@ fn build_problem(
             }
         });
         gnss_factors += usize::from(gnss_pos.is_some());
-        let vehicle = if e == 0 {
+        let mut vehicle = if e == 0 {
             EpochConstraints::default()
         } else {
             epoch_constraints(
@@ -341,6 +342,23 @@ fn build_problem(
                 at_rest[e],
             )
         };
+        // ZARU once per detector window: the mean of the rates GTSAM integrates over the
+        // window is the gyro bias, less the Earth rate where they still hold it.
+        if let (Some(z), true) = (&cfg.constraints.zupt, vehicle.zupt.is_some())
+            && let Some(rs_sd) = z.rate_std
+            && rs.t - last_zaru >= z.window_s - 1e-9
+        {
+            let n = ((z.window_s / input.incs()[idx - 1].dt).round() as usize).clamp(1, idx);
+            let mut b = (idx - n..idx)
+                .map(|k| input.measurement(k).gyro)
+                .sum::<Vector3<f64>>()
+                / n as f64;
+            if input.earth == EarthHandling::Coriolis {
+                b -= q.inverse() * tan.w_ie;
+            }
+            vehicle.zaru = Some((b, rs_sd));
+            last_zaru = rs.t;
+        }
         graph_epochs.push(GraphEpoch {
             t: rs.t,
             imu: imu_rows,
@@ -435,6 +453,7 @@ fn epoch_constraints(
             .as_ref()
             .map(|n| (PointRate { point: n.point, rate }, n.std)),
         zupt: c.zupt.as_ref().filter(|_| at_rest).map(|z| z.vel_std),
+        zaru: None,
         odometer: odo.map(|(o, u)| (PointRate { point: o.point, rate }, u, o.std)),
     }
 }

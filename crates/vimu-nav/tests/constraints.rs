@@ -108,9 +108,13 @@ fn zupt_holds_the_velocity_at_rest_through_a_300_s_outage() {
     let imu = corrupt(&d.ideal, &repo_profile("hguide-i300").unwrap(), 7).unwrap();
     let t0 = d.states[0].t;
     for solver in [Solver::Ekf, Solver::Smoother] {
-        let run = |zupt: bool| {
+        // `zupt`: none, ZUPT without ZARU, ZUPT with ZARU.
+        let run = |zupt: usize| {
             let c = Constraints {
-                zupt: zupt.then(Zupt::default),
+                zupt: (zupt > 0).then(|| Zupt {
+                    rate_std: if zupt == 2 { Zupt::default().rate_std } else { None },
+                    ..Zupt::default()
+                }),
                 ..Constraints::default()
             };
             let r = solve(
@@ -126,14 +130,17 @@ fn zupt_holds_the_velocity_at_rest_through_a_300_s_outage() {
                 .iter()
                 .map(|(_, x)| x.fixed_rows::<3>(3).norm())
                 .fold(0.0, f64::max);
-            let end_pos = e.last().unwrap().1.fixed_rows::<2>(0).norm();
-            (r.updates[1], max_v, end_pos)
+            let end = e.last().unwrap().1;
+            let end_pos = end.fixed_rows::<2>(0).norm();
+            (r.updates[1], max_v, end_pos, end[8].abs().to_degrees())
         };
-        let (updates, max_v, end_pos) = run(true);
-        let (_, free_v, free_pos) = run(false);
+        let (updates, max_v, end_pos, yaw) = run(2);
+        let (_, _, _, yaw_no_zaru) = run(1);
+        let (_, free_v, free_pos, _) = run(0);
         println!(
             "{solver:?} ZUPT: {updates} updates, max velocity error {max_v:.5} m/s, horizontal error at the end \
-             {end_pos:.4} m; without: {free_v:.3} m/s, {free_pos:.2} m"
+             {end_pos:.4} m, yaw error {yaw:.4} deg (without ZARU {yaw_no_zaru:.4} deg); without ZUPT: {free_v:.3} m/s, \
+             {free_pos:.2} m"
         );
         // Every 0.2 s (EKF) or at every graph epoch (1 s) after the first detector window.
         let least = match solver {
@@ -141,6 +148,11 @@ fn zupt_holds_the_velocity_at_rest_through_a_300_s_outage() {
             Solver::Smoother => 355,
         };
         assert!(updates >= least, "{solver:?}: {updates} ZUPT updates");
+        // ZARU holds the heading: the gyro's z bias (3 deg/h) is seen at rest.
+        assert!(
+            yaw < yaw_no_zaru / 4.0,
+            "{solver:?}: yaw error {yaw} deg with ZARU, {yaw_no_zaru} deg without"
+        );
         assert!(
             max_v < 0.01,
             "{solver:?}: velocity error {max_v} m/s over the outage"
