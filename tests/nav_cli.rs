@@ -294,6 +294,24 @@ fn a_recording_with_truth_file_is_scored_and_print_config_is_a_valid_config() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `vimu nav --config CFG` on the sequence's low-cost IMU and GNSS files, with `extra` flags.
+fn nav_config(cfg: &Path, seq: &Path, extra: &[&str], out: &Path) -> std::process::Output {
+    let (imu, gnss) = (seq.join("imu_lowcost.csv"), seq.join("gnss.csv"));
+    let mut a = vec![
+        "nav",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--imu",
+        imu.to_str().unwrap(),
+        "--gnss",
+        gnss.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    a.extend(extra);
+    vimu(&a)
+}
+
 /// Forward speed of the truth (vehicle point) every 0.1 s, 1 % fast.
 fn odometer_file(seq: &Path) -> PathBuf {
     let truth = vimu_io::read_truth(seq.join("truth.csv")).unwrap();
@@ -404,18 +422,7 @@ fn vehicle_constraints_run_from_a_sequence_and_a_config_and_say_what_they_need()
          [odometer]\nfile = \"odometer.csv\"\ntime_offset_s = 1000.0\n",
     )
     .unwrap();
-    let o = vimu(&[
-        "nav",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--imu",
-        seq.join("imu_lowcost.csv").to_str().unwrap(),
-        "--gnss",
-        seq.join("gnss.csv").to_str().unwrap(),
-        "--odometer",
-        "--out",
-        dir.join("shifted").to_str().unwrap(),
-    ]);
+    let o = nav_config(&cfg, &seq, &["--odometer"], &dir.join("shifted"));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
         !o.status.success() && err.contains("no wheel-speed sample within the IMU's span"),
@@ -432,21 +439,13 @@ fn vehicle_constraints_run_from_a_sequence_and_a_config_and_say_what_they_need()
     )
     .unwrap();
     let out = dir.join("cfg-odo");
-    let o = vimu(&[
-        "nav",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--imu",
-        seq.join("imu_lowcost.csv").to_str().unwrap(),
-        "--gnss",
-        seq.join("gnss.csv").to_str().unwrap(),
-        "--truth",
-        seq.join("truth.csv").to_str().unwrap(),
-        "--odometer",
-        "--nhc",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let truth = seq.join("truth.csv");
+    let o = nav_config(
+        &cfg,
+        &seq,
+        &["--truth", truth.to_str().unwrap(), "--odometer", "--nhc"],
+        &out,
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let run: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();

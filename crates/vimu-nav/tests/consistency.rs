@@ -76,6 +76,18 @@ impl PerAxis {
     }
 }
 
+/// Run `r`'s initial state, drawn around the truth with the filter's prior.
+fn ekf_initial(d: &SimData, r: u64) -> InitialState {
+    perturbed_initial(
+        &d.states[0],
+        Vector3::repeat(0.3),
+        Vector3::repeat(0.05),
+        Vector3::new(0.1, 0.1, 0.5).map(f64::to_radians),
+        2000 + r,
+    )
+    .unwrap()
+}
+
 /// Mean NEES (9 dof) per recorded time over `runs` Monte Carlo runs; the fraction of times
 /// inside the two-sided 95 % interval and the grand mean.
 fn nees(
@@ -91,14 +103,7 @@ fn nees(
     let mut axes = PerAxis::default();
     for r in 0..runs {
         let imu: Vec<IncrementSample> = corrupt(&d.ideal, profile, 1000 + r).unwrap();
-        let init = perturbed_initial(
-            &d.states[0],
-            Vector3::repeat(0.3),
-            Vector3::repeat(0.05),
-            Vector3::new(0.1, 0.1, 0.5).map(f64::to_radians),
-            2000 + r,
-        )
-        .unwrap();
+        let init = ekf_initial(d, r);
         let mut cfg = EkfConfig::new(filter_model, sim.lever_arm);
         cfg.record_cov_every_s = Some(1.0);
         cfg.outages = outages.to_vec();
@@ -397,14 +402,7 @@ fn rts_check(seconds: f64, runs: u64) -> ([f64; 7], f64) {
     let (mut sums, mut n, mut within, mut axes) = ([0.0; 7], 0usize, 0usize, 0usize);
     for r in 0..runs {
         let imu: Vec<IncrementSample> = corrupt(&d.ideal, &profile, 1000 + r).unwrap();
-        let init = perturbed_initial(
-            &d.states[0],
-            Vector3::repeat(0.3),
-            Vector3::repeat(0.05),
-            Vector3::new(0.1, 0.1, 0.5).map(f64::to_radians),
-            2000 + r,
-        )
-        .unwrap();
+        let init = ekf_initial(&d, r);
         let mut cfg = EkfConfig::new(model, sim.lever_arm);
         cfg.smooth = true;
         let gnss = draw_gnss(&d.states, &sim, 5000 + r).unwrap();
