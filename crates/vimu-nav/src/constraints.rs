@@ -1,6 +1,6 @@
-//! Land-vehicle constraints for the EKF: non-holonomic constraints (NHC), zero-velocity and
-//! zero-angular-rate updates (ZUPT, ZARU) at detected stops, and a wheel odometer with its
-//! scale factor as a 22nd state.
+//! Land-vehicle constraints for the EKF and the smoother: non-holonomic constraints (NHC),
+//! zero-velocity and zero-angular-rate updates (ZUPT, ZARU) at detected stops, and a wheel
+//! odometer with its scale factor (the EKF's 22nd state, one variable of the graph).
 //!
 //! Every constraint is a measurement of the velocity of one point on the vehicle in the body
 //! frame (the vehicle frame forward-right-down: the solvers' increments are already turned by
@@ -16,8 +16,9 @@
 //! * ZUPT: the NED velocity is zero (`H_v = I`); ZARU: the compensated gyro rate averaged
 //!   over the detector window is the Earth rate, `ω̄ - Ĉᵀ ω_ie = δb_g + Ĉᵀ [ω_ie×] φ`.
 //!
-//! Updates are applied at most every [`Constraints::interval_s`] (each update step is an RTS
-//! checkpoint, and vehicle-motion errors are correlated over a few samples anyway).
+//! The EKF applies updates at most every [`Constraints::interval_s`] (each update step is an
+//! RTS checkpoint, and vehicle-motion errors are correlated over a few samples anyway); the
+//! smoother puts them at its graph epochs.
 
 use nalgebra::{Matrix3, Vector3};
 use vimu_core::attitude::skew;
@@ -111,6 +112,14 @@ impl Default for Zupt {
             vel_std: 0.01,
             rate_std: Some(0.01f64.to_radians()),
         }
+    }
+}
+
+impl Zupt {
+    /// A stop: the IMU window `quiet`, the estimated speed and the odometer's (where there is
+    /// one) below `max_speed`.
+    pub fn at_rest(&self, quiet: bool, speed: f64, odometer_speed: Option<f64>) -> bool {
+        quiet && speed < self.max_speed && odometer_speed.is_none_or(|u| u.abs() < self.max_speed)
     }
 }
 

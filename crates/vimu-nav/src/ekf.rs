@@ -505,9 +505,11 @@ impl<'c> ConstraintRunner<'c> {
             .and_then(|o| o.speed_at(t).map(|u| (o, u)));
         // A stop: the IMU quiet, the estimated speed (and the odometer's) low.
         if let (Some(z), Some(d)) = (&self.c.zupt, &self.detector)
-            && ekf.state.vel_ned.norm() < z.max_speed
-            && odo.is_none_or(|(_, u)| u.abs() < z.max_speed)
-            && d.static_rate(z, &ekf.errs.gyro_bias).is_some()
+            && z.at_rest(
+                d.static_rate(z, &ekf.errs.gyro_bias).is_some(),
+                ekf.state.vel_ned.norm(),
+                odo.map(|(_, u)| u),
+            )
         {
             let mut h = SMatrix::<f64, 3, N>::zeros();
             h.fixed_view_mut::<3, 3>(0, V).copy_from(&Matrix3::identity());

@@ -385,7 +385,7 @@ pub fn run(s: &Scenario, spec: &RunSpec) -> Result<RunResult, NavError> {
     let (raw, gnss_used) = match spec.solver {
         Solver::Ins if spec.vehicle != VehicleOptions::default() => {
             return Err(NavError::Input(format!(
-                "vehicle constraints ({}) need a filter: --solver ekf or ekf-rts",
+                "vehicle constraints ({}) need a filter: --solver ekf, ekf-rts or smoother",
                 spec.vehicle.label()
             )));
         }

@@ -446,7 +446,7 @@ fn epoch_constraints(
     let at_rest = c
         .zupt
         .as_ref()
-        .is_some_and(|z| quiet && speed < z.max_speed && odo.is_none_or(|(_, u)| u.abs() < z.max_speed));
+        .is_some_and(|z| z.at_rest(quiet, speed, odo.map(|(_, u)| u)));
     EpochConstraints {
         nhc: c
             .nhc
