@@ -18,6 +18,7 @@ with train/ and test/; the test sequences' power-ons are their own). For each DA
                    table has), applied to the test sequence with its reported temperature
     paper          (with --diffusion-epochs) the quick preset's diffusion model, and
     both           the diffusion model trained on the slow-corrected signal, on top of it
+                   (the slow model with the temperature seen; "both, T unseen" without it)
     ideal          the error-free low-cost IMU (the bound)
 
 go through `vimu nav` with each solver and stochastic model; the table gives horizontal and
@@ -141,16 +142,17 @@ def main():
             run([vimu, "train", "--data", data, "--config", cfg, "--out", run_dir, "--quiet"])
             runs[name] = (run_dir, ["--no-fast"])
         if a.diffusion_epochs > 0:
-            for name, slow in (("paper", False), ("both", True)):
+            for name, slow in (("paper", None), ("both", "true"), ("both, T unseen", "false")):
                 if not want(name):
                     continue
-                cfg = od / f"{name}.toml"
+                stem = name.replace(", ", "_").replace(" ", "_")
+                cfg = od / f"{stem}.toml"
                 text = QUICK_MODEL.format(epochs=a.diffusion_epochs, windows=a.diffusion_windows)
-                if slow:
-                    text += f"[slow]\nenabled = true\nsteps = {a.steps}\n"
+                if slow is not None:
+                    text += f"[slow]\nenabled = true\ntemperature = {slow}\nsteps = {a.steps}\n"
                 cfg.write_text(text)
-                run([vimu, "train", "--data", data, "--config", cfg, "--out", od / name, "--quiet"])
-                runs[name] = (od / name, ["--steps", "20"])
+                run([vimu, "train", "--data", data, "--config", cfg, "--out", od / stem, "--quiet"])
+                runs[name] = (od / stem, ["--steps", "20"])
         coef = classical_fit(trains)
         (od / "classical.json").write_text(json.dumps([c.tolist() for c in coef], indent=1))
         for seq in tests:
