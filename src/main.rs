@@ -19,7 +19,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Allan deviation, noise-term fit and sensor-profile export for a static recording.
-    Allan(cmd::allan::Args),
+    Allan(vimu_allan::cli::Args),
     /// Convert an IMU file between formats (vimu, text, kf-gins, imr, npy), validating it.
     Convert(cmd::convert::Args),
     /// Smoke pipeline that touches every native piece: MuJoCo, libtorch, GTSAM.
@@ -56,7 +56,7 @@ pub(crate) fn run_cli<'a>(args: impl IntoIterator<Item = &'a str>) -> Result<()>
 
 fn dispatch(command: Command) -> Result<()> {
     match command {
-        Command::Allan(a) => cmd::allan::run(a),
+        Command::Allan(a) => vimu_allan::cli::run(a),
         Command::Convert(a) => cmd::convert::run(a),
         Command::Demo(a) => cmd::demo::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),

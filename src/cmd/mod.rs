@@ -1,4 +1,3 @@
-pub mod allan;
 pub mod convert;
 pub mod demo;
 pub mod eval;

@@ -1,4 +1,4 @@
-//! A small, strict reader for static IMU recordings in CSV (optionally gzip-compressed).
+//! A strict reader for static IMU recordings in CSV (optionally gzip-compressed).
 //!
 //! Default layout: the ADIS16405 files of `shared/data/real/adis16405-static`, header
 //! `t_s,gyro_x_rad_s,gyro_y_rad_s,gyro_z_rad_s,acc_x_m_s2,acc_y_m_s2,acc_z_m_s2`. Other
@@ -6,10 +6,10 @@
 //! before the header and blank lines are skipped. Every problem is reported with the file
 //! and the 1-based line number.
 
-use std::io::{BufRead, BufReader, Read};
 use std::path::Path;
 
-use flate2::read::MultiGzDecoder;
+use vimu_io::rows::{RowFormat, RowProblem, parse_rows};
+use vimu_io::text::{Delimiter, header_and_body, read_text};
 
 use crate::error::{AllanError, Result};
 
@@ -134,24 +134,29 @@ impl ImuTable {
     }
 }
 
-fn open(path: &Path) -> Result<Box<dyn BufRead>> {
-    let mut f = std::fs::File::open(path).map_err(|e| AllanError::io(path, e))?;
-    let mut magic = [0u8; 2];
-    let got = f.read(&mut magic).map_err(|e| AllanError::io(path, e))?;
-    let f = std::fs::File::open(path).map_err(|e| AllanError::io(path, e))?;
-    Ok(if got == 2 && magic == [0x1f, 0x8b] {
-        Box::new(BufReader::with_capacity(1 << 16, MultiGzDecoder::new(f)))
-    } else {
-        Box::new(BufReader::with_capacity(1 << 16, f))
-    })
+/// The data lines up to and with the `n`-th (blank and `#` lines are not data), so that
+/// nothing beyond the rows wanted is parsed or judged.
+fn first_rows(body: &str, n: usize) -> &str {
+    let mut seen = 0;
+    let mut end = 0;
+    for l in body.split_inclusive('\n') {
+        if seen == n {
+            break;
+        }
+        end += l.len();
+        let s = l.trim_start();
+        if !(s.is_empty() || s.starts_with('#')) {
+            seen += 1;
+        }
+    }
+    &body[..end]
 }
 
-/// Read a recording.
+/// Read a recording (through vimu-io's text reader: gzip, line numbers, every core).
 pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTable> {
     let path = path.as_ref();
-    let file = path.to_path_buf();
     let err = |line: usize, problem: String| AllanError::File {
-        file: file.clone(),
+        file: path.to_path_buf(),
         line,
         problem,
     };
@@ -166,24 +171,12 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
             "needed when the file has no time column",
         ));
     }
-    let mut reader = open(path)?;
-    let mut line = String::new();
-    let mut lineno = 0usize;
-    // Header.
-    let header: Vec<String> = loop {
-        line.clear();
-        let n = reader.read_line(&mut line).map_err(|e| AllanError::io(path, e))?;
-        lineno += 1;
-        if n == 0 {
-            return Err(err(0, "no header and no data rows".into()));
-        }
-        let t = line.trim();
-        if t.is_empty() || t.starts_with('#') {
-            continue;
-        }
-        break t.split(',').map(|s| s.trim().to_string()).collect();
+    let text = read_text(path)?;
+    let (header, body, first_line) = header_and_body(&text, &['#']);
+    let Some((header_line, header)) = header else {
+        return Err(err(0, "no header and no data rows".into()));
     };
-    let header_line = lineno;
+    let header: Vec<String> = header.split(',').map(|s| s.trim().to_string()).collect();
     let find = |name: &str| {
         header.iter().position(|h| h == name).ok_or_else(|| {
             err(
@@ -193,11 +186,6 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
         })
     };
     let time_idx = layout.time_col.as_deref().map(find).transpose()?;
-    let temp_idx = layout
-        .temp_col
-        .as_deref()
-        .and_then(|name| header.iter().position(|h| h == name));
-    let mut temps = Vec::new();
     let mut idx = [0usize; 6];
     for (k, name) in layout
         .gyro_cols
@@ -207,6 +195,25 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
     {
         idx[k] = find(name)?;
     }
+    let temp_idx = layout
+        .temp_col
+        .as_deref()
+        .and_then(|name| header.iter().position(|h| h == name));
+    // Values per row: time (if any), the six channels, temperature (if any).
+    let columns: Vec<usize> = time_idx.into_iter().chain(idx).chain(temp_idx).collect();
+    let body = layout.max_rows.map_or(body, |m| first_rows(body, m));
+    let last_line = header_line + body.lines().count();
+    let rows = parse_rows(
+        body,
+        first_line,
+        &RowFormat {
+            comments: &['#'],
+            delim: Delimiter::Comma,
+            columns: &columns,
+            n_fields: Some(header.len()),
+        },
+    );
+    drop(text);
     let scales = [
         layout.gyro_to_rad_s,
         layout.gyro_to_rad_s,
@@ -215,48 +222,37 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
         layout.accel_to_m_s2,
         layout.accel_to_m_s2,
     ];
-    let mut cols: [Vec<f64>; 6] = Default::default();
+    let n = rows.len();
+    let mut cols: [Vec<f64>; 6] = std::array::from_fn(|_| Vec::with_capacity(n));
+    let mut temps = Vec::with_capacity(if temp_idx.is_some() { n } else { 0 });
     let (mut t_first, mut t_prev, mut dt_first) = (f64::NAN, f64::NAN, f64::NAN);
-    let mut rows = 0usize;
-    loop {
-        if layout.max_rows.is_some_and(|m| rows >= m) {
-            break;
-        }
-        line.clear();
-        let n = reader
-            .read_line(&mut line)
-            .map_err(|e| err(lineno + 1, format!("read failed: {e}")))?;
-        if n == 0 {
-            break;
-        }
-        lineno += 1;
-        let t = line.trim();
-        if t.is_empty() {
-            continue;
-        }
-        let fields: Vec<&str> = t.split(',').collect();
-        if fields.len() != header.len() {
+    let mut problems = rows.problems().iter().peekable();
+    let off = usize::from(time_idx.is_some());
+    for r in 0..n {
+        let lineno = rows.line(r);
+        if let Some((_, p)) = problems.next_if(|(i, _)| *i == r) {
             return Err(err(
                 lineno,
-                format!("{} fields, header has {}", fields.len(), header.len()),
+                match p {
+                    RowProblem::NonNumeric { field, text } => {
+                        format!("column '{}': '{text}' is not a number", header[*field])
+                    }
+                    RowProblem::Short { found, .. } | RowProblem::Long { found, .. } => {
+                        format!("{found} fields, header has {}", header.len())
+                    }
+                },
             ));
         }
-        let parse = |i: usize| -> Result<f64> {
-            let s = fields[i].trim();
-            let v: f64 = s
-                .parse()
-                .map_err(|_| err(lineno, format!("column '{}': '{s}' is not a number", header[i])))?;
-            if !v.is_finite() {
-                return Err(err(
-                    lineno,
-                    format!("column '{}': value '{s}' is not finite", header[i]),
-                ));
-            }
-            Ok(v)
-        };
-        if let Some(ti) = time_idx {
-            let tv = parse(ti)? * layout.time_to_s;
-            if rows == 0 {
+        let v = rows.row(r);
+        if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+            return Err(err(
+                lineno,
+                format!("column '{}': value '{}' is not finite", header[columns[k]], v[k]),
+            ));
+        }
+        if time_idx.is_some() {
+            let tv = v[0] * layout.time_to_s;
+            if r == 0 {
                 t_first = tv;
             } else {
                 let dt = tv - t_prev;
@@ -266,7 +262,7 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
                         format!("time {tv} s does not increase (previous {t_prev} s)"),
                     ));
                 }
-                if rows == 1 {
+                if r == 1 {
                     dt_first = dt;
                 } else if ((dt - dt_first) / dt_first).abs() > layout.dt_tolerance {
                     return Err(err(
@@ -281,23 +277,21 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
             t_prev = tv;
         }
         for k in 0..6 {
-            let v = parse(idx[k])? * scales[k];
-            cols[k].push(v);
+            cols[k].push(v[off + k] * scales[k]);
         }
-        if let Some(i) = temp_idx {
-            temps.push(parse(i)?);
+        if temp_idx.is_some() {
+            temps.push(v[off + 6]);
         }
-        rows += 1;
     }
-    if rows == 0 {
-        return Err(err(lineno, "no data rows".into()));
+    if n == 0 {
+        return Err(err(last_line, "no data rows".into()));
     }
-    if rows < 3 {
-        return Err(err(lineno, format!("only {rows} data rows; need at least 3")));
+    if n < 3 {
+        return Err(err(last_line, format!("only {n} data rows; need at least 3")));
     }
     let rate_hz = match (time_idx, layout.rate_hz) {
         (Some(_), given) => {
-            let r = (rows - 1) as f64 / (t_prev - t_first);
+            let r = (n - 1) as f64 / (t_prev - t_first);
             if let Some(g) = given
                 && ((r - g) / g).abs() > layout.dt_tolerance
             {

@@ -31,6 +31,9 @@ pub enum AllanError {
     /// A profile file that does not parse or does not make sense.
     #[error("{}: {problem}", file.display())]
     Profile { file: PathBuf, problem: String },
+    /// A file that vimu-io could not read (missing, broken gzip, not text).
+    #[error(transparent)]
+    Input(#[from] vimu_io::Error),
     /// The noise fit has too few usable points.
     #[error("noise fit needs at least {need} Allan points with degrees of freedom, got {got}")]
     FitTooFewPoints { got: usize, need: usize },

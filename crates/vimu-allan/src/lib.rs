@@ -9,11 +9,12 @@
 //!   octave or log-spaced τ grids; [`ci`]: EDF and χ² confidence intervals.
 //! - [`fit`]: [`fit_noise`] (weighted NNLS of Q, N, B, K, R with uncertainties), [`slope_reading`].
 //! - [`csvio`]: [`read_imu_csv`]; [`analysis`]: [`analyze`] and the exports (`allan.csv`,
-//!   `noise.toml`, Kalibr `imu.yaml`, SVG plot).
+//!   `noise.toml`, Kalibr `imu.yaml`, SVG plot); [`cli`]: the `vimu allan` command.
 
 pub mod analysis;
 pub mod avar;
 pub mod ci;
+pub mod cli;
 pub mod csvio;
 pub mod error;
 pub mod fit;

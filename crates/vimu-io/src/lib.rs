@@ -10,6 +10,7 @@
 //!   values, time order, gaps, jitter, saturation, unit mistakes) with either an error or a
 //!   reported repair per finding, as the caller's [`Strictness`] says.
 //! * [`convert`]: reading and writing any supported IMU format by name, and resampling.
+//! * [`rows`]: numeric rows of delimited text, parsed on every core.
 //! * [`mounting`]: the one way a sensor's mounting is written (a rotation, a preset, a chain).
 //!
 //! Inside: SI units, radians, NED navigation frame, forward-right-down body frame.
@@ -19,6 +20,7 @@ pub mod error;
 pub mod formats;
 pub mod lidar;
 pub mod mounting;
+pub mod rows;
 pub mod sequence;
 pub mod text;
 pub mod time;

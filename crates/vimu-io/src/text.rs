@@ -65,6 +65,18 @@ impl Delimiter {
         }
     }
 
+    /// Splits a line into fields as they are (white space kept, except between
+    /// white-space-separated fields) into `out`.
+    pub fn split_raw<'a>(self, line: &'a str, out: &mut Vec<&'a str>) {
+        out.clear();
+        match self {
+            Delimiter::Whitespace | Delimiter::Auto => out.extend(line.split_ascii_whitespace()),
+            Delimiter::Comma => split_byte(line, b',', out),
+            Delimiter::Semicolon => split_byte(line, b';', out),
+            Delimiter::Tab => split_byte(line, b'\t', out),
+        }
+    }
+
     /// Splits a line into fields (trimmed) into `out`.
     pub fn split<'a>(self, line: &'a str, out: &mut Vec<&'a str>) {
         out.clear();
@@ -79,10 +91,7 @@ impl Delimiter {
 
 /// Lines of a text with 1-based numbers, without line-end characters, skipping blank lines
 /// and lines that start (after spaces) with one of `comments`.
-pub(crate) fn data_lines<'a>(
-    text: &'a str,
-    comments: &'a [char],
-) -> impl Iterator<Item = (usize, &'a str)> + 'a {
+pub fn data_lines<'a>(text: &'a str, comments: &'a [char]) -> impl Iterator<Item = (usize, &'a str)> + 'a {
     text.lines().enumerate().filter_map(move |(i, l)| {
         let l = l.strip_prefix('\u{feff}').unwrap_or(l);
         let s = l.trim_start();
@@ -92,6 +101,25 @@ pub(crate) fn data_lines<'a>(
             Some((i + 1, l.trim_end()))
         }
     })
+}
+
+/// The first data line of `text` (as [`data_lines`] gives it, with its number) and the text
+/// after that line, with the number of its first line: the header and the body that
+/// [`crate::rows::parse_rows`] reads.
+pub fn header_and_body<'a>(
+    text: &'a str,
+    comments: &'a [char],
+) -> (Option<(usize, &'a str)>, &'a str, usize) {
+    let Some((ln, header)) = data_lines(text, comments).next() else {
+        return (None, "", 0);
+    };
+    // `header` is a slice of `text`: the body starts after the line end that follows it.
+    let end = header.as_ptr() as usize - text.as_ptr() as usize + header.len();
+    let body = match text[end..].find('\n') {
+        Some(nl) => &text[end + nl + 1..],
+        None => "",
+    };
+    (Some((ln, header)), body, ln + 1)
 }
 
 /// Splits at an ASCII separator by a plain byte scan (fields are short: a call to memchr per
@@ -249,46 +277,19 @@ pub(crate) fn numeric_row<'a>(
     fields: &mut Vec<&'a str>,
     out: &mut [f64],
 ) -> Result<bool> {
-    use crate::validate::{FindingKind, bad_row};
-    // Split without trimming (the common case parses directly; a field with spaces is
-    // trimmed only when it fails to parse).
-    fields.clear();
-    match delim {
-        Delimiter::Whitespace | Delimiter::Auto => fields.extend(line.split_ascii_whitespace()),
-        Delimiter::Comma => split_byte(line, b',', fields),
-        Delimiter::Semicolon => split_byte(line, b';', fields),
-        Delimiter::Tab => split_byte(line, b'\t', fields),
-    }
-    let need = idx.iter().max().map_or(0, |m| m + 1).max(n_fields.unwrap_or(0));
-    if fields.len() < need {
-        let n = fields.len();
-        bad_row(ck, FindingKind::ShortRow, line_no, || {
-            format!("{n} fields, {need} expected")
-        })?;
-        return Ok(false);
-    }
-    if let Some(n) = n_fields
-        && fields.len() > n
-    {
-        let found = fields.len();
-        bad_row(ck, FindingKind::LongRow, line_no, || {
-            format!("{found} fields, {n} expected")
-        })?;
-        return Ok(false);
-    }
-    for (o, &i) in out.iter_mut().zip(idx) {
-        match parse_f64(fields[i]).or_else(|| parse_f64(fields[i].trim())) {
-            Some(v) => *o = v,
-            None => {
-                let f = fields[i].trim();
-                bad_row(ck, FindingKind::NonNumeric, line_no, || {
-                    format!("field {} {:?} is not a number", i + 1, truncate(f))
-                })?;
-                return Ok(false);
-            }
+    let fmt = crate::rows::RowFormat {
+        comments: &[],
+        delim,
+        columns: idx,
+        n_fields,
+    };
+    match crate::rows::exact_row(line, &fmt, fields, out) {
+        Ok(()) => Ok(true),
+        Err(p) => {
+            crate::validate::bad_row(ck, p.kind(), line_no, || p.message())?;
+            Ok(false)
         }
     }
-    Ok(true)
 }
 
 /// A field as shown in a message: at most 40 characters.
@@ -307,7 +308,16 @@ pub(crate) fn match_header<'a>(
     lines: &mut impl Iterator<Item = (usize, &'a str)>,
     accepted: &[&str],
 ) -> Result<usize> {
-    let Some((ln, header)) = lines.next() else {
+    match_header_line(ck, lines.next(), accepted)
+}
+
+/// As [`match_header`], for the header line found by [`header_and_body`].
+pub(crate) fn match_header_line(
+    ck: &crate::validate::Checker,
+    line: Option<(usize, &str)>,
+    accepted: &[&str],
+) -> Result<usize> {
+    let Some((ln, header)) = line else {
         return Err(ck.fatal(
             crate::validate::FindingKind::EmptyFile,
             None,

@@ -14,8 +14,9 @@ use serde::{Deserialize, Serialize};
 use vimu_core::ImuSeries;
 
 use crate::error::{Error, Result};
+use crate::rows::{RowFormat, parse_rows};
 use crate::sequence::{ImuFile, ImuKind};
-use crate::text::{Delimiter, data_lines, exact_preimage, fmt_f64, numeric_row, parse_f64, read_text};
+use crate::text::{Delimiter, exact_preimage, fmt_f64, header_and_body, parse_f64, read_text};
 use crate::time::{GPS_EPOCH_UNIX_S, gps_to_week_sow, week_sow_to_gps};
 use crate::validate::{Checker, FindingKind, G0, ImuRow, ValidationConfig, ValidationReport, check_imu_rows};
 
@@ -324,8 +325,8 @@ pub fn read_text_imu_full(
     let text = read_text(path)?;
     let mut ck = Checker::new(path, cfg);
     let comments: Vec<char> = spec.comments.chars().collect();
-    let mut lines = data_lines(&text, &comments).peekable();
-    let Some(&(_, first)) = lines.peek() else {
+    let (first, after_first, second_line) = header_and_body(&text, &comments);
+    let Some((_, first)) = first else {
         return Err(ck.fatal(FindingKind::EmptyFile, None, "no data lines".into()));
     };
     let delim = spec.delimiter.resolve(first);
@@ -338,9 +339,11 @@ pub fn read_text_imu_full(
             fields.iter().any(|f| parse_f64(f).is_none())
         }
     };
-    if is_header {
-        lines.next();
-    }
+    let (body, first_line) = if is_header {
+        (after_first, second_line)
+    } else {
+        (text.as_str(), 1)
+    };
     let map = &spec.columns;
     let inc = map.kind == ImuKind::Increments;
     let t_col = map.find(Column::Time).expect("checked");
@@ -359,13 +362,19 @@ pub fn read_text_imu_full(
     idx.extend(temp_col);
     let dt_at = 7 + usize::from(week_col.is_some());
     let (gf, af, tu) = (spec.gyro_factor(), spec.accel_factor(), spec.time_unit_s);
-    let mut v = vec![0.0; idx.len()];
-    let mut rows = Vec::with_capacity(text.len() / 64);
-    for (ln, line) in lines {
-        ck.report.rows_read += 1;
-        if !numeric_row(&mut ck, ln, line, delim, &idx, None, &mut fields, &mut v)? {
-            continue;
-        }
+    let parsed = parse_rows(
+        body,
+        first_line,
+        &RowFormat {
+            comments: &comments,
+            delim,
+            columns: &idx,
+            n_fields: None,
+        },
+    );
+    drop(text);
+    let mut rows = Vec::with_capacity(parsed.len());
+    parsed.each_row(&mut ck, |ln, v| {
         let ch = |k: usize, f: f64| {
             let x = v[1 + k] * f;
             if chans[k].1 { -x } else { x }
@@ -388,7 +397,7 @@ pub fn read_text_imu_full(
             a: [ch(3, af), ch(4, af), ch(5, af)],
             temp: temp_col.map(|_| v[idx.len() - 1]),
         });
-    }
+    })?;
     if ck.report.rows_read == 0 {
         return Err(ck.fatal(FindingKind::EmptyFile, None, "header but no data rows".into()));
     }

@@ -7,7 +7,8 @@ use serde::{Deserialize, Serialize};
 use vimu_core::{ImuSeries, IncrementSample, RateSample};
 
 use crate::error::{Error, Result};
-use crate::text::{Delimiter, RowWriter, data_lines, match_header, numeric_row, read_text};
+use crate::rows::{RowFormat, parse_rows};
+use crate::text::{Delimiter, RowWriter, header_and_body, match_header_line, read_text};
 use crate::validate::{Checker, FindingKind, ImuRow, ValidationConfig, ValidationReport, check_imu_rows};
 
 /// Header of a rate IMU file.
@@ -103,12 +104,12 @@ pub fn read_imu_full(path: impl AsRef<Path>, cfg: &ValidationConfig) -> Result<I
     let path = path.as_ref();
     let text = read_text(path)?;
     let mut ck = Checker::new(path, cfg);
-    let mut lines = data_lines(&text, &['#']);
+    let (header, body, first_line) = header_and_body(&text, &['#']);
     let (rt, it) = (
         ImuKind::Rates.header_with_temperature(),
         ImuKind::Increments.header_with_temperature(),
     );
-    let (kind, temp) = match match_header(&ck, &mut lines, &[RATE_HEADER, INCREMENT_HEADER, &rt, &it])? {
+    let (kind, temp) = match match_header_line(&ck, header, &[RATE_HEADER, INCREMENT_HEADER, &rt, &it])? {
         0 => (ImuKind::Rates, false),
         1 => (ImuKind::Increments, false),
         2 => (ImuKind::Rates, true),
@@ -117,23 +118,19 @@ pub fn read_imu_full(path: impl AsRef<Path>, cfg: &ValidationConfig) -> Result<I
     let base = if kind == ImuKind::Rates { 7 } else { 8 };
     let n = base + usize::from(temp);
     let idx: Vec<usize> = (0..n).collect();
-    let mut rows = Vec::with_capacity(text.len() / 64);
-    let mut fields = Vec::with_capacity(n + 1);
-    let mut v = [0.0; 9];
-    for (ln, line) in lines {
-        ck.report.rows_read += 1;
-        if !numeric_row(
-            &mut ck,
-            ln,
-            line,
-            Delimiter::Comma,
-            &idx,
-            Some(n),
-            &mut fields,
-            &mut v[..n],
-        )? {
-            continue;
-        }
+    let parsed = parse_rows(
+        body,
+        first_line,
+        &RowFormat {
+            comments: &['#'],
+            delim: Delimiter::Comma,
+            columns: &idx,
+            n_fields: Some(n),
+        },
+    );
+    drop(text);
+    let mut rows = Vec::with_capacity(parsed.len());
+    parsed.each_row(&mut ck, |ln, v| {
         rows.push(if kind == ImuKind::Rates {
             ImuRow {
                 line: ln,
@@ -141,7 +138,7 @@ pub fn read_imu_full(path: impl AsRef<Path>, cfg: &ValidationConfig) -> Result<I
                 dt: 0.0,
                 g: [v[1], v[2], v[3]],
                 a: [v[4], v[5], v[6]],
-                temp: temp.then_some(v[base]),
+                temp: temp.then(|| v[base]),
             }
         } else {
             ImuRow {
@@ -150,10 +147,11 @@ pub fn read_imu_full(path: impl AsRef<Path>, cfg: &ValidationConfig) -> Result<I
                 dt: v[1],
                 g: [v[2], v[3], v[4]],
                 a: [v[5], v[6], v[7]],
-                temp: temp.then_some(v[base]),
+                temp: temp.then(|| v[base]),
             }
-        });
-    }
+        })
+    })?;
+    drop(parsed);
     if rows.is_empty() && ck.report.rows_read == 0 {
         return Err(ck.fatal(FindingKind::EmptyFile, None, "header but no data rows".into()));
     }

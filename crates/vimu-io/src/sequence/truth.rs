@@ -7,7 +7,8 @@ use serde::{Deserialize, Serialize};
 
 use super::gnss::deg_for;
 use crate::error::Result;
-use crate::text::{Delimiter, RowWriter, data_lines, match_header, numeric_row, read_text};
+use crate::rows::{RowFormat, parse_rows};
+use crate::text::{Delimiter, RowWriter, header_and_body, match_header_line, read_text};
 use crate::validate::{
     Checker, FindingKind, ValidationConfig, ValidationReport, order_and_rate, position_ok,
 };
@@ -89,26 +90,22 @@ pub fn read_truth_with(
     let path = path.as_ref();
     let text = read_text(path)?;
     let mut ck = Checker::new(path, cfg);
-    let mut lines = data_lines(&text, &['#']);
-    match_header(&ck, &mut lines, &[TRUTH_HEADER])?;
+    let (header, body, first_line) = header_and_body(&text, &['#']);
+    match_header_line(&ck, header, &[TRUTH_HEADER])?;
     let idx: Vec<usize> = (0..10).collect();
-    let mut v = [0.0; 10];
-    let mut f = Vec::with_capacity(11);
-    let mut rows = Vec::new();
-    for (ln, line) in lines {
-        ck.report.rows_read += 1;
-        if !numeric_row(
-            &mut ck,
-            ln,
-            line,
-            Delimiter::Comma,
-            &idx,
-            Some(10),
-            &mut f,
-            &mut v,
-        )? {
-            continue;
-        }
+    let parsed = parse_rows(
+        body,
+        first_line,
+        &RowFormat {
+            comments: &['#'],
+            delim: Delimiter::Comma,
+            columns: &idx,
+            n_fields: Some(10),
+        },
+    );
+    drop(text);
+    let mut rows = Vec::with_capacity(parsed.len());
+    parsed.each_row(&mut ck, |ln, v| {
         rows.push((
             ln,
             TruthSample {
@@ -121,8 +118,8 @@ pub fn read_truth_with(
                 pitch: v[8].to_radians(),
                 yaw: v[9].to_radians(),
             },
-        ));
-    }
+        ))
+    })?;
     check_truth(rows, ck)
 }
 

@@ -1,13 +1,14 @@
-//! `vimu allan`: Allan deviation, noise-term fit and exports for a static IMU recording.
+//! `vimu allan` (and the `vimu-allan` binary, which links nothing else): Allan deviation,
+//! noise-term fit and exports for a static IMU recording.
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
-use vimu_allan::ci::ONE_SIGMA;
-use vimu_allan::units::G0;
-use vimu_allan::{
+use crate::ci::ONE_SIGMA;
+use crate::units::G0;
+use crate::{
     AllanOptions, CsvLayout, Estimator, FitOptions, TauGrid, TemperatureSummary, analyze, read_imu_csv,
 };
+use anyhow::{Context, Result, bail};
 
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 pub enum EstimatorArg {
@@ -118,9 +119,13 @@ pub struct Args {
     /// rostopic written to imu.yaml.
     #[arg(long, default_value = "/imu0")]
     pub rostopic: String,
+    /// Print the seconds spent reading, analysing and writing on standard error.
+    #[arg(long)]
+    pub timings: bool,
 }
 
 pub fn run(args: Args) -> Result<()> {
+    let start = std::time::Instant::now();
     let [gx, gy, gz]: [String; 3] = args
         .gyro_cols
         .clone()
@@ -162,6 +167,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     let table =
         read_imu_csv(&args.input, &layout).with_context(|| format!("reading {}", args.input.display()))?;
+    let read = start.elapsed().as_secs_f64();
     let allan = AllanOptions {
         estimator: match args.estimator {
             EstimatorArg::Overlapping => Estimator::Overlapping,
@@ -182,6 +188,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     let analysis =
         analyze(&table, &allan, &fit).with_context(|| format!("analysing {}", args.input.display()))?;
+    let analysed = start.elapsed().as_secs_f64();
     let name = args.name.clone().unwrap_or_else(|| {
         args.input
             .file_name()
@@ -206,6 +213,15 @@ pub fn run(args: Args) -> Result<()> {
     }
     for f in files {
         println!("wrote {}", f.display());
+    }
+    if args.timings {
+        let end = start.elapsed().as_secs_f64();
+        eprintln!(
+            "timings: read {read:.3} s, analysis and fit {:.3} s, writing {:.3} s ({} samples)",
+            analysed - read,
+            end - analysed,
+            table.len()
+        );
     }
     Ok(())
 }
