@@ -8,7 +8,7 @@
 
 use std::path::Path;
 
-use vimu_io::rows::{RowFormat, RowProblem, parse_rows};
+use vimu_io::rows::{RowFormat, RowProblem, map_rows};
 use vimu_io::text::{Delimiter, header_and_body, read_text};
 
 use crate::error::{AllanError, Result};
@@ -203,7 +203,8 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
     let columns: Vec<usize> = time_idx.into_iter().chain(idx).chain(temp_idx).collect();
     let body = layout.max_rows.map_or(body, |m| first_rows(body, m));
     let last_line = header_line + body.lines().count();
-    let rows = parse_rows(
+    // A row: its line and up to eight values (time, six channels, temperature).
+    let rows = map_rows(
         body,
         first_line,
         &RowFormat {
@@ -211,6 +212,11 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
             delim: Delimiter::Comma,
             columns: &columns,
             n_fields: Some(header.len()),
+        },
+        |line, v| {
+            let mut a = [0.0; 8];
+            a[..v.len()].copy_from_slice(v);
+            (line, a)
         },
     );
     drop(text);
@@ -222,28 +228,29 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
         layout.accel_to_m_s2,
         layout.accel_to_m_s2,
     ];
-    let n = rows.len();
+    let n = rows.rows();
     let mut cols: [Vec<f64>; 6] = std::array::from_fn(|_| Vec::with_capacity(n));
     let mut temps = Vec::with_capacity(if temp_idx.is_some() { n } else { 0 });
     let (mut t_first, mut t_prev, mut dt_first) = (f64::NAN, f64::NAN, f64::NAN);
-    let mut problems = rows.problems().iter().peekable();
+    // The first defect in file order: a line that did not parse, or (below) a value or time
+    // stamp of a line before it.
+    let first_problem = rows.problems().first().map(|(_, line, p)| {
+        let what = match p {
+            RowProblem::NonNumeric { field, text } => {
+                format!("column '{}': '{text}' is not a number", header[*field])
+            }
+            RowProblem::Short { found, .. } | RowProblem::Long { found, .. } => {
+                format!("{found} fields, header has {}", header.len())
+            }
+        };
+        (*line, what)
+    });
     let off = usize::from(time_idx.is_some());
-    for r in 0..n {
-        let lineno = rows.line(r);
-        if let Some((_, p)) = problems.next_if(|(i, _)| *i == r) {
-            return Err(err(
-                lineno,
-                match p {
-                    RowProblem::NonNumeric { field, text } => {
-                        format!("column '{}': '{text}' is not a number", header[*field])
-                    }
-                    RowProblem::Short { found, .. } | RowProblem::Long { found, .. } => {
-                        format!("{found} fields, header has {}", header.len())
-                    }
-                },
-            ));
+    for (r, &(lineno, ref a)) in rows.iter().enumerate() {
+        if let Some((line, what)) = first_problem.as_ref().filter(|(l, _)| *l < lineno) {
+            return Err(err(*line, what.clone()));
         }
-        let v = rows.row(r);
+        let v = &a[..columns.len()];
         if let Some(k) = v.iter().position(|x| !x.is_finite()) {
             return Err(err(
                 lineno,
@@ -282,6 +289,9 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
         if temp_idx.is_some() {
             temps.push(v[off + 6]);
         }
+    }
+    if let Some((line, what)) = first_problem {
+        return Err(err(line, what));
     }
     if n == 0 {
         return Err(err(last_line, "no data rows".into()));

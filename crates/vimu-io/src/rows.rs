@@ -58,93 +58,86 @@ pub struct RowFormat<'a> {
     pub n_fields: Option<usize>,
 }
 
-/// The rows of a text, in file order.
-#[derive(Clone, Debug, Default)]
-pub struct ParsedRows {
-    width: usize,
-    /// `width` values per row; a problem row's values are NaN.
-    values: Vec<f64>,
-    /// 1-based line number of each row.
-    lines: Vec<usize>,
-    /// (row index, problem), in row order.
-    problems: Vec<(usize, RowProblem)>,
+/// The rows of a text, each made into a `T` on the thread that parsed it, in file order and
+/// kept in the pieces the threads made (no copy to join them, no table of values between the
+/// text and the caller's rows).
+#[derive(Clone, Debug)]
+pub struct MappedRows<T> {
+    parts: Vec<Vec<T>>,
+    /// (index among all data lines, 1-based line number, problem), in order.
+    problems: Vec<(usize, usize, RowProblem)>,
+    /// Data lines, problem rows included.
+    rows: usize,
 }
 
-impl ParsedRows {
-    /// Values per row (`columns.len()`).
-    pub fn width(&self) -> usize {
-        self.width
-    }
+impl<T> MappedRows<T> {
     /// Number of data lines, problem rows included.
-    pub fn len(&self) -> usize {
-        self.lines.len()
+    pub fn rows(&self) -> usize {
+        self.rows
     }
-    pub fn is_empty(&self) -> bool {
-        self.lines.is_empty()
+    /// The rows that parsed, in order.
+    pub fn iter(&self) -> impl Iterator<Item = &T> + '_ {
+        self.parts.iter().flatten()
     }
-    /// The values of row `i` (NaN for a problem row).
-    pub fn row(&self, i: usize) -> &[f64] {
-        &self.values[i * self.width..(i + 1) * self.width]
-    }
-    /// The 1-based line number of row `i`.
-    pub fn line(&self, i: usize) -> usize {
-        self.lines[i]
-    }
-    /// The problem rows, in order.
-    pub fn problems(&self) -> &[(usize, RowProblem)] {
+    /// The data lines that did not parse: (index among all data lines, 1-based line, problem).
+    pub fn problems(&self) -> &[(usize, usize, RowProblem)] {
         &self.problems
     }
-    /// Value `j` of every row, problem rows included (NaN).
-    pub fn column(&self, j: usize) -> Vec<f64> {
-        self.values
-            .iter()
-            .skip(j)
-            .step_by(self.width.max(1))
-            .copied()
-            .collect()
-    }
-    /// Calls `f(line, values)` for each row in order; a problem row goes to the checker
-    /// instead (an error under Strict, dropped and reported under Repair). Counts every row
-    /// in the report's `rows_read`.
-    pub(crate) fn each_row(
-        &self,
-        ck: &mut crate::validate::Checker,
-        mut f: impl FnMut(usize, &[f64]),
-    ) -> crate::Result<()> {
-        let mut problems = self.problems.iter().peekable();
-        for r in 0..self.len() {
-            ck.report.rows_read += 1;
-            if let Some((_, p)) = problems.next_if(|(i, _)| *i == r) {
-                crate::validate::bad_row(ck, p.kind(), self.lines[r], || p.message())?;
-                continue;
-            }
-            f(self.lines[r], self.row(r));
+    /// The rows that parsed, joined.
+    pub fn into_vec(self) -> Vec<T> {
+        let mut parts = self.parts.into_iter();
+        let mut out = parts.next().unwrap_or_default();
+        for p in parts {
+            out.extend(p);
         }
-        Ok(())
+        out
     }
 
-    /// Keeps the first `n` rows.
-    pub fn truncate(&mut self, n: usize) {
-        if n < self.len() {
-            self.values.truncate(n * self.width);
-            self.lines.truncate(n);
-            self.problems.retain(|(r, _)| *r < n);
+    /// The rows that parsed, after each problem row went to the checker in file order (an
+    /// error under Strict, dropped and reported under Repair); every data line counts in the
+    /// report's `rows_read`.
+    pub(crate) fn checked(self, ck: &mut crate::validate::Checker) -> crate::Result<Vec<T>> {
+        ck.report.rows_read += self.rows;
+        for (_, line, p) in &self.problems {
+            crate::validate::bad_row(ck, p.kind(), *line, || p.message())?;
         }
+        Ok(self.into_vec())
     }
 }
 
-/// Parses the data lines of `text`, whose first line is line `first_line` of its file.
-pub fn parse_rows(text: &str, first_line: usize, fmt: &RowFormat) -> ParsedRows {
+/// Parses the data lines of `text`, whose first line is line `first_line` of its file, and
+/// makes each row that parses into `map(line, values)` (values in `fmt.columns` order).
+pub fn map_rows<T: Send>(
+    text: &str,
+    first_line: usize,
+    fmt: &RowFormat,
+    map: impl Fn(usize, &[f64]) -> T + Sync,
+) -> MappedRows<T> {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let n_chunks = (text.len() / MIN_CHUNK_BYTES).clamp(1, threads);
     let chunks = split_at_lines(text, n_chunks);
-    let parsed: Vec<(ParsedRows, usize)> = if chunks.len() == 1 {
-        vec![parse_chunk(chunks[0], fmt)]
+    // Each chunk's first line number: its predecessors' line ends, counted first so that
+    // `map` sees the file's line numbers.
+    let mut firsts = vec![first_line];
+    let parsed: Vec<Chunk<T>> = if chunks.len() == 1 {
+        vec![parse_chunk(chunks[0], first_line, fmt, &map)]
     } else {
         std::thread::scope(|s| {
+            let counts: Vec<usize> = chunks[..chunks.len() - 1]
+                .iter()
+                .map(|&c| s.spawn(move || c.bytes().filter(|&b| b == b'\n').count()))
+                .collect::<Vec<_>>()
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+                .collect();
+            for c in counts {
+                firsts.push(firsts[firsts.len() - 1] + c);
+            }
+            let map = &map;
             let handles: Vec<_> = chunks
                 .iter()
-                .map(|&c| s.spawn(move || parse_chunk(c, fmt)))
+                .zip(&firsts)
+                .map(|(&c, &first)| s.spawn(move || parse_chunk(c, first, fmt, map)))
                 .collect();
             handles
                 .into_iter()
@@ -152,23 +145,26 @@ pub fn parse_rows(text: &str, first_line: usize, fmt: &RowFormat) -> ParsedRows 
                 .collect()
         })
     };
-    let mut out = ParsedRows {
-        width: fmt.columns.len(),
-        values: Vec::with_capacity(parsed.iter().map(|(p, _)| p.values.len()).sum()),
-        lines: Vec::with_capacity(parsed.iter().map(|(p, _)| p.lines.len()).sum()),
+    let mut out = MappedRows {
+        parts: Vec::with_capacity(parsed.len()),
         problems: Vec::new(),
+        rows: 0,
     };
-    // Chunk-local line numbers (0-based) and row indices become the file's.
-    let mut line_base = first_line;
-    for (p, n_lines) in parsed {
-        let row_base = out.lines.len();
-        out.values.extend_from_slice(&p.values);
-        out.lines.extend(p.lines.iter().map(|l| l + line_base));
+    for c in parsed {
         out.problems
-            .extend(p.problems.into_iter().map(|(r, q)| (r + row_base, q)));
-        line_base += n_lines;
+            .extend(c.problems.into_iter().map(|(r, l, q)| (r + out.rows, l, q)));
+        out.rows += c.rows;
+        out.parts.push(c.items);
     }
     out
+}
+
+/// What one thread parsed: its rows, its problems (row index local to the chunk), and its
+/// number of data lines.
+struct Chunk<T> {
+    items: Vec<T>,
+    problems: Vec<(usize, usize, RowProblem)>,
+    rows: usize,
 }
 
 /// Cuts `text` into about `n` pieces, each ending at a line end (the last at the text's end).
@@ -190,8 +186,12 @@ fn split_at_lines(text: &str, n: usize) -> Vec<&str> {
     out
 }
 
-/// One chunk: rows with 0-based line numbers local to the chunk, and the chunk's line count.
-fn parse_chunk(chunk: &str, fmt: &RowFormat) -> (ParsedRows, usize) {
+fn parse_chunk<T>(
+    chunk: &str,
+    first_line: usize,
+    fmt: &RowFormat,
+    map: &impl Fn(usize, &[f64]) -> T,
+) -> Chunk<T> {
     let width = fmt.columns.len();
     let need = fmt
         .columns
@@ -205,17 +205,14 @@ fn parse_chunk(chunk: &str, fmt: &RowFormat) -> (ParsedRows, usize) {
         slot[c] = slot[c].min(k);
     }
     let duplicated = slot.iter().filter(|&&s| s != usize::MAX).count() != width;
-    let mut out = ParsedRows {
-        width,
-        values: Vec::with_capacity(chunk.len() / 12),
-        lines: Vec::with_capacity(chunk.len() / 64),
+    let mut out = Chunk {
+        items: Vec::with_capacity(chunk.len() / 64),
         problems: Vec::new(),
+        rows: 0,
     };
     let mut vals = vec![0.0; width];
     let mut fields = Vec::with_capacity(need + 1);
-    let mut pieces = 0;
     for (i, raw) in chunk.split('\n').enumerate() {
-        pieces = i + 1;
         let l = raw.strip_suffix('\r').unwrap_or(raw);
         let l = l.strip_prefix('\u{feff}').unwrap_or(l);
         let s = l.trim_start();
@@ -224,22 +221,18 @@ fn parse_chunk(chunk: &str, fmt: &RowFormat) -> (ParsedRows, usize) {
         }
         let line = l.trim_end();
         let ok = !duplicated && fast_row(line, fmt, &slot, &mut vals);
-        let row = out.lines.len();
-        out.lines.push(i);
-        if ok {
-            out.values.extend_from_slice(&vals);
+        let result = if ok {
+            Ok(())
         } else {
-            match exact_row(line, fmt, &mut fields, &mut vals) {
-                Ok(()) => out.values.extend_from_slice(&vals),
-                Err(p) => {
-                    out.values.extend(std::iter::repeat_n(f64::NAN, width));
-                    out.problems.push((row, p));
-                }
-            }
+            exact_row(line, fmt, &mut fields, &mut vals)
+        };
+        match result {
+            Ok(()) => out.items.push(map(first_line + i, &vals)),
+            Err(p) => out.problems.push((out.rows, first_line + i, p)),
         }
+        out.rows += 1;
     }
-    // Line ends in the chunk: what the next chunk's line numbers start after.
-    (out, pieces - 1)
+    out
 }
 
 /// The common case in one pass: every field splits and parses as is. `false` sends the
@@ -322,42 +315,50 @@ mod tests {
         n_fields: Some(3),
     };
 
+    fn rows(text: &str, first_line: usize, fmt: &RowFormat) -> MappedRows<(usize, Vec<f64>)> {
+        map_rows(text, first_line, fmt, |l, v| (l, v.to_vec()))
+    }
+
     #[test]
     fn rows_keep_their_line_numbers_and_problems() {
         let text = "1,2,3\n\n# note\n4, 5 ,6\r\n7,8\n9,x,1e3\n10,11,12,13\n";
-        let r = parse_rows(text, 2, &COMMA);
-        assert_eq!(r.len(), 5);
-        assert_eq!(r.row(0), &[1.0, 3.0]);
-        assert_eq!(r.row(1), &[4.0, 6.0]);
-        assert_eq!(r.row(3), &[9.0, 1000.0]);
-        assert_eq!((0..5).map(|i| r.line(i)).collect::<Vec<_>>(), vec![2, 5, 6, 7, 8]);
-        let p: Vec<_> = r.problems().iter().map(|(i, p)| (*i, p.message())).collect();
+        let r = rows(text, 2, &COMMA);
+        assert_eq!(r.rows(), 5);
+        assert_eq!(
+            r.iter().cloned().collect::<Vec<_>>(),
+            vec![(2, vec![1.0, 3.0]), (5, vec![4.0, 6.0]), (7, vec![9.0, 1000.0])]
+        );
+        let p: Vec<_> = r
+            .problems()
+            .iter()
+            .map(|(i, l, p)| (*i, *l, p.message()))
+            .collect();
         assert_eq!(
             p,
             vec![
-                (2, "2 fields, 3 expected".to_string()),
-                (4, "4 fields, 3 expected".to_string())
+                (2, 6, "2 fields, 3 expected".to_string()),
+                (4, 8, "4 fields, 3 expected".to_string())
             ]
         );
-        assert!(r.row(2).iter().all(|v| v.is_nan()));
     }
 
     #[test]
     fn a_non_number_in_a_read_field_names_it() {
-        let r = parse_rows("1,2,zz\n", 1, &COMMA);
+        let r = rows("1,2,zz\n", 1, &COMMA);
         assert_eq!(
             r.problems(),
             &[(
                 0,
+                1,
                 RowProblem::NonNumeric {
                     field: 2,
                     text: "zz".into()
                 }
             )]
         );
-        assert_eq!(r.problems()[0].1.message(), "field 3 \"zz\" is not a number");
+        assert_eq!(r.problems()[0].2.message(), "field 3 \"zz\" is not a number");
         // A field that is not read may hold anything.
-        assert!(parse_rows("1,zz,2\n", 1, &COMMA).problems().is_empty());
+        assert!(rows("1,zz,2\n", 1, &COMMA).problems().is_empty());
     }
 
     #[test]
@@ -365,7 +366,7 @@ mod tests {
         // Several MB so that the text is cut into chunks; blank, comment and bad lines
         // fall near the cuts as well as elsewhere.
         let mut text = String::new();
-        let mut expect = Vec::new();
+        let (mut good, mut bad) = (Vec::new(), Vec::new());
         for i in 0..300_000usize {
             let line = 10 + i;
             match i % 9973 {
@@ -373,36 +374,30 @@ mod tests {
                 7 => text.push_str("# c\n"),
                 11 => {
                     text.push_str("1,2\n");
-                    expect.push((line, None));
+                    bad.push((good.len() + bad.len(), line));
                 }
                 _ => {
                     let v = i as f64 * 0.125 - 3.0;
                     text.push_str(&format!("{v:?},{},{:e}\n", i % 7, v * 1e-9));
-                    expect.push((line, Some([v, v * 1e-9])));
+                    good.push((line, vec![v, v * 1e-9]));
                 }
             }
         }
         assert!(text.len() > 2 * MIN_CHUNK_BYTES);
-        let r = parse_rows(&text, 10, &COMMA);
-        assert_eq!(r.len(), expect.len());
-        let mut problems = r.problems().iter();
-        for (i, (l, v)) in expect.iter().enumerate() {
-            assert_eq!(r.line(i), *l, "row {i}");
-            match v {
-                Some(v) => assert_eq!(r.row(i), v, "row {i}"),
-                None => assert_eq!(problems.next().map(|p| p.0), Some(i)),
-            }
+        let r = rows(&text, 10, &COMMA);
+        assert!(r.parts.len() > 1);
+        assert_eq!(r.rows(), good.len() + bad.len());
+        assert_eq!(r.problems().iter().map(|p| (p.0, p.1)).collect::<Vec<_>>(), bad);
+        let got = r.into_vec();
+        assert_eq!(got.len(), good.len());
+        for (g, w) in got.iter().zip(&good) {
+            assert_eq!(g.0, w.0);
+            assert!(
+                g.1.iter().zip(&w.1).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "line {}",
+                w.0
+            );
         }
-        assert!(problems.next().is_none());
-        let single = parse_chunk(&text, &COMMA).0;
-        assert_eq!(single.values.len(), r.values.len());
-        assert!(
-            single
-                .values
-                .iter()
-                .zip(&r.values)
-                .all(|(a, b)| a.to_bits() == b.to_bits())
-        );
     }
 
     #[test]
@@ -413,9 +408,8 @@ mod tests {
             columns: &[1],
             n_fields: None,
         };
-        let r = parse_rows("a 1\n  b\t2  extra\nc 3", 4, &fmt);
-        assert_eq!(r.column(0), vec![1.0, 2.0, 3.0]);
-        assert_eq!((0..3).map(|i| r.line(i)).collect::<Vec<_>>(), vec![4, 5, 6]);
+        let r = rows("a 1\n  b\t2  extra\nc 3", 4, &fmt);
+        assert_eq!(r.into_vec(), vec![(4, vec![1.0]), (5, vec![2.0]), (6, vec![3.0])]);
         assert_eq!(split_at_lines("abc", 4), vec!["abc"]);
         assert_eq!(split_at_lines("a\nb\nc\n", 3).concat(), "a\nb\nc\n");
     }

@@ -105,7 +105,7 @@ pub fn data_lines<'a>(text: &'a str, comments: &'a [char]) -> impl Iterator<Item
 
 /// The first data line of `text` (as [`data_lines`] gives it, with its number) and the text
 /// after that line, with the number of its first line: the header and the body that
-/// [`crate::rows::parse_rows`] reads.
+/// [`crate::rows::map_rows`] reads.
 pub fn header_and_body<'a>(
     text: &'a str,
     comments: &'a [char],

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use vimu_core::ImuSeries;
 
 use crate::error::{Error, Result};
-use crate::rows::{RowFormat, parse_rows};
+use crate::rows::{RowFormat, map_rows};
 use crate::sequence::{ImuFile, ImuKind};
 use crate::text::{Delimiter, exact_preimage, fmt_f64, header_and_body, parse_f64, read_text};
 use crate::time::{GPS_EPOCH_UNIX_S, gps_to_week_sow, week_sow_to_gps};
@@ -362,7 +362,8 @@ pub fn read_text_imu_full(
     idx.extend(temp_col);
     let dt_at = 7 + usize::from(week_col.is_some());
     let (gf, af, tu) = (spec.gyro_factor(), spec.accel_factor(), spec.time_unit_s);
-    let parsed = parse_rows(
+    let width = idx.len();
+    let parsed = map_rows(
         body,
         first_line,
         &RowFormat {
@@ -371,33 +372,33 @@ pub fn read_text_imu_full(
             columns: &idx,
             n_fields: None,
         },
+        |ln, v| {
+            let ch = |k: usize, f: f64| {
+                let x = v[1 + k] * f;
+                if chans[k].1 { -x } else { x }
+            };
+            let raw_t = if tu == 1.0 { v[0] } else { v[0] * tu };
+            let t = match spec.time {
+                TimeInput::Seconds => raw_t,
+                TimeInput::WeekSow => week_sow_to_gps(v[7], raw_t),
+                TimeInput::UnixGpst => raw_t - GPS_EPOCH_UNIX_S,
+            };
+            let dt = match dt_col {
+                Some(_) => v[dt_at] * tu,
+                None => f64::NAN,
+            };
+            ImuRow {
+                line: ln,
+                t,
+                dt,
+                g: [ch(0, gf), ch(1, gf), ch(2, gf)],
+                a: [ch(3, af), ch(4, af), ch(5, af)],
+                temp: temp_col.map(|_| v[width - 1]),
+            }
+        },
     );
     drop(text);
-    let mut rows = Vec::with_capacity(parsed.len());
-    parsed.each_row(&mut ck, |ln, v| {
-        let ch = |k: usize, f: f64| {
-            let x = v[1 + k] * f;
-            if chans[k].1 { -x } else { x }
-        };
-        let raw_t = if tu == 1.0 { v[0] } else { v[0] * tu };
-        let t = match spec.time {
-            TimeInput::Seconds => raw_t,
-            TimeInput::WeekSow => week_sow_to_gps(v[7], raw_t),
-            TimeInput::UnixGpst => raw_t - GPS_EPOCH_UNIX_S,
-        };
-        let dt = match dt_col {
-            Some(_) => v[dt_at] * tu,
-            None => f64::NAN,
-        };
-        rows.push(ImuRow {
-            line: ln,
-            t,
-            dt,
-            g: [ch(0, gf), ch(1, gf), ch(2, gf)],
-            a: [ch(3, af), ch(4, af), ch(5, af)],
-            temp: temp_col.map(|_| v[idx.len() - 1]),
-        });
-    })?;
+    let rows = parsed.checked(&mut ck)?;
     if ck.report.rows_read == 0 {
         return Err(ck.fatal(FindingKind::EmptyFile, None, "header but no data rows".into()));
     }

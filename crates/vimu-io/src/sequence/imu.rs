@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use vimu_core::{ImuSeries, IncrementSample, RateSample};
 
 use crate::error::{Error, Result};
-use crate::rows::{RowFormat, parse_rows};
+use crate::rows::{RowFormat, map_rows};
 use crate::text::{Delimiter, RowWriter, header_and_body, match_header_line, read_text};
 use crate::validate::{Checker, FindingKind, ImuRow, ValidationConfig, ValidationReport, check_imu_rows};
 
@@ -118,7 +118,7 @@ pub fn read_imu_full(path: impl AsRef<Path>, cfg: &ValidationConfig) -> Result<I
     let base = if kind == ImuKind::Rates { 7 } else { 8 };
     let n = base + usize::from(temp);
     let idx: Vec<usize> = (0..n).collect();
-    let parsed = parse_rows(
+    let parsed = map_rows(
         body,
         first_line,
         &RowFormat {
@@ -127,31 +127,23 @@ pub fn read_imu_full(path: impl AsRef<Path>, cfg: &ValidationConfig) -> Result<I
             columns: &idx,
             n_fields: Some(n),
         },
+        |ln, v| {
+            let (dt, g) = match kind {
+                ImuKind::Rates => (0.0, 1),
+                ImuKind::Increments => (v[1], 2),
+            };
+            ImuRow {
+                line: ln,
+                t: v[0],
+                dt,
+                g: [v[g], v[g + 1], v[g + 2]],
+                a: [v[g + 3], v[g + 4], v[g + 5]],
+                temp: temp.then(|| v[base]),
+            }
+        },
     );
     drop(text);
-    let mut rows = Vec::with_capacity(parsed.len());
-    parsed.each_row(&mut ck, |ln, v| {
-        rows.push(if kind == ImuKind::Rates {
-            ImuRow {
-                line: ln,
-                t: v[0],
-                dt: 0.0,
-                g: [v[1], v[2], v[3]],
-                a: [v[4], v[5], v[6]],
-                temp: temp.then(|| v[base]),
-            }
-        } else {
-            ImuRow {
-                line: ln,
-                t: v[0],
-                dt: v[1],
-                g: [v[2], v[3], v[4]],
-                a: [v[5], v[6], v[7]],
-                temp: temp.then(|| v[base]),
-            }
-        })
-    })?;
-    drop(parsed);
+    let rows = parsed.checked(&mut ck)?;
     if rows.is_empty() && ck.report.rows_read == 0 {
         return Err(ck.fatal(FindingKind::EmptyFile, None, "header but no data rows".into()));
     }
