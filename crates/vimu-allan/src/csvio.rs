@@ -202,7 +202,6 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
     // Values per row: time (if any), the six channels, temperature (if any).
     let columns: Vec<usize> = time_idx.into_iter().chain(idx).chain(temp_idx).collect();
     let body = layout.max_rows.map_or(body, |m| first_rows(body, m));
-    let last_line = header_line + body.lines().count();
     // A row: its line and up to eight values (time, six channels, temperature).
     let rows = map_rows(
         body,
@@ -219,6 +218,12 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
             (line, a)
         },
     );
+    // The last line, for a file with too few rows (counting costs a pass over the text).
+    let last_line = if rows.rows() < 3 {
+        header_line + body.lines().count()
+    } else {
+        0
+    };
     drop(text);
     let scales = [
         layout.gyro_to_rad_s,
@@ -293,11 +298,14 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
     if let Some((line, what)) = first_problem {
         return Err(err(line, what));
     }
-    if n == 0 {
-        return Err(err(last_line, "no data rows".into()));
-    }
     if n < 3 {
-        return Err(err(last_line, format!("only {n} data rows; need at least 3")));
+        return Err(err(
+            last_line,
+            match n {
+                0 => "no data rows".into(),
+                _ => format!("only {n} data rows; need at least 3"),
+            },
+        ));
     }
     let rate_hz = match (time_idx, layout.rate_hz) {
         (Some(_), given) => {

@@ -11,11 +11,16 @@ fn hour_of_200hz() -> ImuSeries {
     ImuSeries::Rates(common::rates(720_000))
 }
 
-/// CPU time of this thread, ns (Linux `/proc/thread-self/schedstat`, first field): the
+/// CPU time of this process, every thread counted (the reader parses on all cores), ns:
+/// user plus system time from Linux `/proc/self/stat`, in clock ticks of 10 ms. The
 /// benchmark VM's two cores are shared, so wall time also counts other processes' work.
-fn thread_cpu_ns() -> Option<u64> {
-    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    s.split_whitespace().next()?.parse().ok()
+fn process_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the command name (which is in parentheses and may hold spaces).
+    let rest = &s[s.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = f.get(11)?.parse::<u64>().ok()? + f.get(12)?.parse::<u64>().ok()?;
+    Some(ticks * 10_000_000)
 }
 
 fn bench(c: &mut Criterion) {
@@ -32,14 +37,14 @@ fn bench(c: &mut Criterion) {
             assert_eq!(s.len(), 720_000);
         })
     });
-    if thread_cpu_ns().is_some() {
-        g.bench_function("sequence_csv_720k_rows_thread_cpu_time", |b| {
+    if process_cpu_ns().is_some() {
+        g.bench_function("sequence_csv_720k_rows_process_cpu_time", |b| {
             b.iter_custom(|iters| {
-                let start = thread_cpu_ns().unwrap_or(0);
+                let start = process_cpu_ns().unwrap_or(0);
                 for _ in 0..iters {
                     assert_eq!(vimu_io::read_imu(&path).unwrap().len(), 720_000);
                 }
-                std::time::Duration::from_nanos(thread_cpu_ns().unwrap_or(0).saturating_sub(start))
+                std::time::Duration::from_nanos(process_cpu_ns().unwrap_or(0).saturating_sub(start))
             })
         });
     }
