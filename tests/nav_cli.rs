@@ -7,7 +7,10 @@ use nalgebra::Vector3;
 use vimu_core::ImuSeries;
 use vimu_io::sequence::{Generator, GnssEntry, TruthEntry};
 use vimu_io::{ImuEntry, ImuRole, Sequence, SequenceMeta, write_gnss, write_imu, write_truth};
-use vimu_nav::sim::{SimConfig, corrupt, repo_profile, simulate_drive};
+use vimu_nav::sim::{SimConfig, corrupt, simulate_drive};
+
+/// The checkout's sensor profiles.
+const PROFILES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/profiles");
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("vimu-nav-cli-{name}-{}", std::process::id()));
@@ -25,7 +28,12 @@ fn sequence(dir: &Path, gnss_shift_s: f64) {
         ..SimConfig::default()
     };
     let d = simulate_drive(&cfg).unwrap();
-    let lo = corrupt(&d.ideal, &repo_profile("hguide-i300").unwrap(), 3).unwrap();
+    let lo = corrupt(
+        &d.ideal,
+        &vimu_nav::pipeline::load_profile("hguide-i300", std::path::Path::new(PROFILES)).unwrap(),
+        3,
+    )
+    .unwrap();
     write_imu(dir.join("imu_ideal.csv"), &ImuSeries::Increments(d.ideal.clone())).unwrap();
     write_imu(dir.join("imu_lowcost.csv"), &ImuSeries::Increments(lo)).unwrap();
     let mut g = d.gnss.clone();

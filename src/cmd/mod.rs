@@ -25,3 +25,10 @@ pub(crate) fn builtin(path: &Path) -> PathBuf {
     }
     path.to_path_buf()
 }
+
+/// The folder of the named sensor profiles (`lowcost`, `hguide-i300`, ...): `scenarios/profiles`
+/// from the working directory, else the checkout's. The one place that decides it; the
+/// libraries are given it.
+pub(crate) fn profiles_dir() -> PathBuf {
+    builtin(Path::new("scenarios/profiles"))
+}

@@ -137,7 +137,8 @@ pub fn run(a: Args) -> Result<()> {
         }
         (None, Some(cfg)) => {
             let gnss = a.gnss.as_ref().context("--config needs --gnss FILE")?;
-            let rc = RecordingConfig::load(cfg)?;
+            let mut rc = RecordingConfig::load(cfg)?;
+            rc.profiles = super::profiles_dir();
             heading = rc.imu.heading_offset_deg;
             scenario_from_files(&PathBuf::from(&imu), gnss, a.truth.as_deref(), &rc, &input)
                 .with_context(|| format!("loading {imu} and {}", gnss.display()))?
@@ -183,7 +184,7 @@ pub fn run(a: Args) -> Result<()> {
             Some(m) => BiasMapping::parse(m)
                 .with_context(|| format!("--bias-model {m:?}: use {}", BiasMapping::NAMES.join(" or ")))?,
         };
-        ImuStochastic::from_profile_with(&load_profile(&model_name)?, mapping)
+        ImuStochastic::from_profile_with(&load_profile(&model_name, &super::profiles_dir())?, mapping)
     };
     let heading_note = match heading {
         HeadingOffsetSetting::Given(d) => (d != 0.0).then(|| format!("given {d} deg")),

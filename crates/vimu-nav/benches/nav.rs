@@ -4,8 +4,11 @@
 //! cost with criterion's statistics. Numbers: docs/benchmarks.md.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use vimu_nav::sim::{SimConfig, corrupt, repo_profile, simulate_drive};
+use vimu_nav::sim::{SimConfig, corrupt, simulate_drive};
 use vimu_nav::{EkfConfig, ImuStochastic, PyGtsam, SmootherConfig, run_ekf, run_smoother};
+
+/// The checkout's sensor profiles.
+const PROFILES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/profiles");
 
 fn bench(c: &mut Criterion) {
     let cfg = SimConfig {
@@ -13,7 +16,8 @@ fn bench(c: &mut Criterion) {
         ..SimConfig::default()
     };
     let d = simulate_drive(&cfg).expect("simulation");
-    let profile = repo_profile("hguide-i300").expect("profile");
+    let profile =
+        vimu_nav::pipeline::load_profile("hguide-i300", std::path::Path::new(PROFILES)).expect("profile");
     let imu = corrupt(&d.ideal, &profile, 5).expect("sensor");
     let model = ImuStochastic::from_profile(&profile);
     let init = vimu_nav::sim::given_initial(&d.states[0]);

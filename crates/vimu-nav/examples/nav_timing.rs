@@ -6,13 +6,16 @@
 use std::time::Instant;
 
 use vimu_nav::metrics::ErrorSeries;
-use vimu_nav::sim::{SimConfig, corrupt, repo_profile, simulate_drive};
+use vimu_nav::sim::{SimConfig, corrupt, simulate_drive};
 use vimu_nav::{
     EkfConfig, ImuStochastic, NavError, PyGtsam, SmootherConfig, SolveMode, run_ekf, run_smoother,
 };
 
+/// The checkout's sensor profiles.
+const PROFILES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/profiles");
+
 fn main() -> Result<(), NavError> {
-    let profile = repo_profile("hguide-i300")?;
+    let profile = vimu_nav::pipeline::load_profile("hguide-i300", std::path::Path::new(PROFILES))?;
     let model = ImuStochastic::from_profile(&profile);
     for (minutes, solvers) in [
         (60.0, ["ekf", "ekf_rts"].as_slice()),

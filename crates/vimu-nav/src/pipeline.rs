@@ -274,25 +274,18 @@ pub fn scenario_from_sequence_as(
 }
 
 /// A sensor profile by name (`lowcost` = `hguide-i300`, `reference` = `novatel-isa-100c`, any
-/// stem of `scenarios/profiles/`) or by path.
-pub fn load_profile(name: &str) -> Result<SensorProfile, NavError> {
+/// file stem in `profiles`, the folder of named profiles the program was given) or by path.
+pub fn load_profile(name: &str, profiles: &Path) -> Result<SensorProfile, NavError> {
     let stem = match name {
         "lowcost" => "hguide-i300",
         "reference" => "novatel-isa-100c",
         s => s,
     };
-    let direct = PathBuf::from(name);
-    let candidates = [
-        direct.clone(),
-        PathBuf::from(format!("scenarios/profiles/{stem}.toml")),
-        PathBuf::from(format!(
-            "{}/../../scenarios/profiles/{stem}.toml",
-            env!("CARGO_MANIFEST_DIR")
-        )),
-    ];
+    let candidates = [PathBuf::from(name), profiles.join(format!("{stem}.toml"))];
     let path = candidates.iter().find(|p| p.is_file()).ok_or_else(|| {
         NavError::Input(format!(
-            "no sensor profile {name:?} (a file, or a name in scenarios/profiles)"
+            "no sensor profile {name:?} (a file, or a name in {})",
+            profiles.display()
         ))
     })?;
     SensorProfile::load(path).map_err(|e| NavError::Input(e.to_string()))

@@ -44,6 +44,10 @@ pub struct RecordingConfig {
     /// The folder of the file this was read from (relative profile paths).
     #[serde(skip)]
     pub dir: std::path::PathBuf,
+    /// The folder of named profiles (`noise = "NAME"`): set by the program, which knows
+    /// where its resources are.
+    #[serde(skip)]
+    pub profiles: std::path::PathBuf,
 }
 
 /// `noise`: a sensor profile by name or path, an inline profile, or the densities shorthand.
@@ -268,9 +272,9 @@ impl RecordingConfig {
             Some(NoiseSetting::Profile(name)) => {
                 let here = self.dir.join(name);
                 let p = if here.is_file() {
-                    crate::pipeline::load_profile(&here.to_string_lossy())?
+                    crate::pipeline::load_profile(&here.to_string_lossy(), &self.profiles)?
                 } else {
-                    crate::pipeline::load_profile(name)?
+                    crate::pipeline::load_profile(name, &self.profiles)?
                 };
                 Some(ImuStochastic::from_profile(&p))
             }
@@ -507,6 +511,8 @@ fn vehicle_geometry(
 mod tests {
     use super::*;
 
+    const PROFILES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/profiles");
+
     const CONFIG: &str = "[imu]\nformat = \"vimu\"\nmounting_rpy_deg = MOUNT\nrate_hz = 100.0\n[gnss]\nformat = \"vimu\"\nantenna_lever_arm_m = [0.0, 0.0, 0.0]\n";
 
     fn load(mount: &str) -> Result<RecordingConfig, NavError> {
@@ -596,15 +602,17 @@ mod tests {
             } else {
                 format!("{base}{noise}")
             };
-            RecordingConfig::parse(&text, Path::new("r.toml"))
+            RecordingConfig::parse(&text, Path::new("r.toml")).map(|mut c| {
+                c.profiles = Path::new(PROFILES).to_path_buf();
+                c
+            })
         };
-        let lowcost = ImuStochastic::from_profile(&crate::pipeline::load_profile("lowcost").unwrap());
+        let lowcost = ImuStochastic::from_profile(
+            &crate::pipeline::load_profile("lowcost", Path::new(PROFILES)).unwrap(),
+        );
         let by_name = cfg("noise = \"hguide-i300\"\n").unwrap();
         assert_eq!(by_name.noise_model().unwrap(), Some(lowcost));
-        let file = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../scenarios/profiles/hguide-i300.toml"
-        );
+        let file = format!("{PROFILES}/hguide-i300.toml");
         let by_file = cfg(&format!("noise = {file:?}\n")).unwrap();
         assert_eq!(by_file.noise_model().unwrap(), Some(lowcost));
         let inline = cfg("[noise.gyro.noise]\narw_deg_sqrt_h = [0.6, 0.6, 0.6]\n").unwrap();

@@ -152,16 +152,6 @@ pub fn corrupt(
         .collect())
 }
 
-/// A sensor profile from the repository's `scenarios/profiles/` by file stem
-/// (`hguide-i300`, `novatel-isa-100c`).
-pub fn repo_profile(stem: &str) -> Result<SensorProfile, NavError> {
-    let p = format!(
-        "{}/../../scenarios/profiles/{stem}.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    SensorProfile::load(&p).map_err(err)
-}
-
 /// An initial state drawn around the true one with the given 1σ (NED position m, NED
 /// velocity m/s, attitude error angles rad), as a consistent filter must be started.
 pub fn perturbed_initial(

@@ -7,11 +7,14 @@ use vimu_core::IncrementSample;
 use vimu_core::traj::{AnalyticTrajectory, Signal, Turntable};
 use vimu_core::{Euler, Geodetic};
 use vimu_nav::metrics::interpolate;
-use vimu_nav::sim::{SimConfig, SimData, corrupt, given_initial, nav_error, repo_profile, simulate};
+use vimu_nav::sim::{SimConfig, SimData, corrupt, given_initial, nav_error, simulate};
 use vimu_nav::{
     BiasMapping, Constraints, EkfConfig, ImuStochastic, InitialState, Nhc, Odometer, OdometerSample, PyGtsam,
     SmootherConfig, Zupt, run_ekf, run_smoother,
 };
+
+/// The checkout's sensor profiles.
+const PROFILES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/profiles");
 
 #[derive(Clone, Copy, Debug)]
 enum Solver {
@@ -39,7 +42,10 @@ fn solve(
     // in one Gauss-Markov of 243 s). The default datasheet mapping (one hour) lets the forward
     // accelerometer's bias drift unmodelled: on the straight drive the along-track error after
     // the outage doubles (docs/nav.md), which is the mapping's effect, not the constraints'.
-    let model = ImuStochastic::from_profile_with(&repo_profile("hguide-i300").unwrap(), BiasMapping::Lumped);
+    let model = ImuStochastic::from_profile_with(
+        &vimu_nav::pipeline::load_profile("hguide-i300", std::path::Path::new(PROFILES)).unwrap(),
+        BiasMapping::Lumped,
+    );
     let lever = config(1.0).lever_arm;
     match solver {
         Solver::Ekf => {
@@ -105,7 +111,12 @@ fn zupt_holds_the_velocity_at_rest_through_a_300_s_outage() {
         361.0,
     );
     let d = simulate(&tr, &config(360.0)).unwrap();
-    let imu = corrupt(&d.ideal, &repo_profile("hguide-i300").unwrap(), 7).unwrap();
+    let imu = corrupt(
+        &d.ideal,
+        &vimu_nav::pipeline::load_profile("hguide-i300", std::path::Path::new(PROFILES)).unwrap(),
+        7,
+    )
+    .unwrap();
     let t0 = d.states[0].t;
     for solver in [Solver::Ekf, Solver::Smoother] {
         // `zupt`: none, ZUPT without ZARU, ZUPT with ZARU.
@@ -208,7 +219,7 @@ fn nhc_and_odometer_cut_the_horizontal_error_after_a_60_s_outage_on_a_straight_d
         end: 241.0,
     };
     let d = simulate(&tr, &config(240.0)).unwrap();
-    let profile = repo_profile("hguide-i300").unwrap();
+    let profile = vimu_nav::pipeline::load_profile("hguide-i300", std::path::Path::new(PROFILES)).unwrap();
     let t0 = d.states[0].t;
     for solver in [Solver::Ekf, Solver::Smoother] {
         // Mean over the draws of |δN| (along track), |δE| (cross track) and the horizontal error.
@@ -276,7 +287,12 @@ fn odometer_scale_factor_is_estimated_within_a_tenth_of_a_percent() {
     let mut tr = AnalyticTrajectory::test_drive();
     tr.end = 601.0;
     let d = simulate(&tr, &config(600.0)).unwrap();
-    let imu = corrupt(&d.ideal, &repo_profile("hguide-i300").unwrap(), 11).unwrap();
+    let imu = corrupt(
+        &d.ideal,
+        &vimu_nav::pipeline::load_profile("hguide-i300", std::path::Path::new(PROFILES)).unwrap(),
+        11,
+    )
+    .unwrap();
     let scale = 0.02;
     let samples = odometer_from_truth(&d, scale, 5);
     for (solver, least) in [(Solver::Ekf, 2900), (Solver::Smoother, 590)] {

@@ -12,6 +12,9 @@ use vimu_io::{GnssEntry, GnssFix, GnssStatus, ImuEntry, ImuRole, Sequence, Truth
 use vimu_nav::pipeline::{ImuChoice, InitMode, RunSpec, Solver, run, scenario_from_sequence_as};
 use vimu_nav::{EarthHandling, ImuStochastic, InputConfig, SolveMode};
 
+/// The checkout's sensor profiles.
+const PROFILES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/profiles");
+
 const YAW_DEG: f64 = 30.0;
 const OFFSET_DEG: f64 = 1.4;
 
@@ -91,7 +94,7 @@ fn attitude_errors(dir: &Path, told: Option<ImuRole>, solver: Solver) -> Vec<[f6
         &InputConfig::default(),
     )
     .unwrap();
-    let profile = vimu_nav::pipeline::load_profile("lowcost").unwrap();
+    let profile = vimu_nav::pipeline::load_profile("lowcost", std::path::Path::new(PROFILES)).unwrap();
     let spec = RunSpec {
         solver,
         model: ImuStochastic::from_profile(&profile),

@@ -4,11 +4,14 @@
 use nalgebra::Vector3;
 use vimu_core::IncrementSample;
 use vimu_nav::metrics::{ErrorSeries, Stats, Table};
-use vimu_nav::sim::{SimConfig, SimData, corrupt, repo_profile, simulate_drive};
+use vimu_nav::sim::{SimConfig, SimData, corrupt, simulate_drive};
 use vimu_nav::{
     EarthHandling, EkfConfig, ImuStochastic, InitialState, PyGtsam, SmootherConfig, SolveMode, run_ekf,
     run_smoother,
 };
+
+/// The checkout's sensor profiles.
+const PROFILES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/profiles");
 
 fn sim(duration_s: f64) -> (SimConfig, SimData) {
     let cfg = SimConfig {
@@ -26,7 +29,9 @@ fn init(d: &SimData) -> InitialState {
 }
 
 fn model(stem: &str) -> ImuStochastic {
-    ImuStochastic::from_profile(&repo_profile(stem).unwrap())
+    ImuStochastic::from_profile(
+        &vimu_nav::pipeline::load_profile(stem, std::path::Path::new(PROFILES)).unwrap(),
+    )
 }
 
 fn ekf_stats(
@@ -95,8 +100,8 @@ fn ideal_imu_ekf_and_smoother_stay_at_the_gnss_noise_level() {
 #[test]
 fn both_solvers_rank_ideal_reference_lowcost_and_fill_table_iv() {
     let (cfg, d) = sim(300.0);
-    let lo = repo_profile("hguide-i300").unwrap();
-    let hi = repo_profile("novatel-isa-100c").unwrap();
+    let lo = vimu_nav::pipeline::load_profile("hguide-i300", std::path::Path::new(PROFILES)).unwrap();
+    let hi = vimu_nav::pipeline::load_profile("novatel-isa-100c", std::path::Path::new(PROFILES)).unwrap();
     let imu_lo = corrupt(&d.ideal, &lo, 11).unwrap();
     let imu_hi = corrupt(&d.ideal, &hi, 12).unwrap();
     let (m_lo, m_hi) = (ImuStochastic::from_profile(&lo), ImuStochastic::from_profile(&hi));
@@ -136,7 +141,7 @@ fn both_solvers_rank_ideal_reference_lowcost_and_fill_table_iv() {
 #[test]
 fn rts_and_gtsam_smoothers_are_at_least_as_accurate_as_the_filter() {
     let (cfg, d) = sim(200.0);
-    let lo = repo_profile("hguide-i300").unwrap();
+    let lo = vimu_nav::pipeline::load_profile("hguide-i300", std::path::Path::new(PROFILES)).unwrap();
     let imu = corrupt(&d.ideal, &lo, 21).unwrap();
     let m = ImuStochastic::from_profile(&lo);
     // Outages make the difference visible: the forward filter coasts, smoothers bridge.
@@ -196,7 +201,7 @@ fn both_stochastic_models_run_on_the_same_high_grade_data() {
     // is limited by observability rather than by the sensor. So this test asserts only what
     // must hold for either model: RTK-level position and sub-0.1 deg attitude.
     let (cfg, d) = sim(200.0);
-    let hi = repo_profile("novatel-isa-100c").unwrap();
+    let hi = vimu_nav::pipeline::load_profile("novatel-isa-100c", std::path::Path::new(PROFILES)).unwrap();
     let imu = corrupt(&d.ideal, &hi, 31).unwrap();
     for m in [model("hguide-i300"), ImuStochastic::from_profile(&hi)] {
         let e = ekf_stats(&d, &imu, m, cfg.lever_arm, false);
@@ -219,7 +224,7 @@ fn smoother_deviations_between_epochs_match_the_marginal_of_a_state_there() {
     // interval) gives the marginal there, against which the interpolation is checked, with
     // a 30 s outage in which the deviations grow.
     let (cfg, d) = sim(120.0);
-    let i300 = repo_profile("hguide-i300").unwrap();
+    let i300 = vimu_nav::pipeline::load_profile("hguide-i300", std::path::Path::new(PROFILES)).unwrap();
     let imu = corrupt(&d.ideal, &i300, 11).unwrap();
     let mut sc = SmootherConfig::new(ImuStochastic::from_profile(&i300), cfg.lever_arm);
     sc.outages = vec![(40.0, 70.0)];
