@@ -298,7 +298,7 @@ fn a_recording_with_truth_file_is_scored_and_print_config_is_a_valid_config() {
     assert!(o.status.success());
     let printed = dir.join("printed.toml");
     std::fs::write(&printed, &o.stdout).unwrap();
-    vimu_nav::pipeline::RecordingConfig::load(&printed).unwrap();
+    vimu_nav::recording::RecordingConfig::load(&printed).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
 }
 

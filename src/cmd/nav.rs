@@ -6,10 +6,10 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use vimu_io::ImuRole;
 use vimu_nav::pipeline::{
-    ImuChoice, InitMode, RecordingConfig, RunSpec, Solver, VehicleOptions, eval_solutions, load_profile,
-    load_truth, scenario_from_files, scenario_from_sequence_as, write_outputs,
+    ImuChoice, InitMode, RunSpec, Solver, VehicleOptions, eval_solutions, load_profile, load_truth,
+    scenario_from_sequence_as, write_outputs,
 };
-use vimu_nav::recording::HeadingOffsetSetting;
+use vimu_nav::recording::{HeadingOffsetSetting, RecordingConfig, scenario_from_files};
 use vimu_nav::{BiasMapping, EarthHandling, ImuStochastic, InputConfig, SolveMode, read_solution};
 
 #[derive(clap::Args)]

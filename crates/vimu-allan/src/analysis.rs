@@ -1,16 +1,14 @@
 //! The whole static-recording analysis: six Allan curves, fits, exports.
 
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
-
 use crate::avar::{AllanCurve, AllanOptions, allan_deviation_many};
 use crate::csvio::ImuTable;
-use crate::error::{AllanError, Result};
+use crate::error::Result;
 use crate::fit::{FitOptions, NoiseFit, SlopeReading, TERMS, fit_noise, slope_reading};
 use crate::profile::{
     AccelNoise, AccelSpec, BiasInstabilityModel, GyroNoise, GyroSpec, NoiseTerms, SensorProfile,
 };
 use crate::units::*;
+use std::fmt::Write as _;
 
 /// Channel names, in file order.
 pub const CHANNELS: [&str; 6] = ["gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z"];
@@ -76,12 +74,6 @@ fn triad_terms(chans: &[ChannelResult], sigma: bool) -> NoiseTerms {
         k: get(3),
         r: get(4),
     }
-}
-
-fn atomic_write(path: &Path, text: &str) -> Result<()> {
-    let tmp = path.with_extension("tmp-write");
-    std::fs::write(&tmp, text).map_err(|e| AllanError::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| AllanError::io(path, e))
 }
 
 /// People's-unit conversion of the five terms of a triad: (label, factor from SI).
@@ -239,40 +231,5 @@ impl Analysis {
             }
         }
         s
-    }
-
-    /// Log-log plot (SVG): measured points with confidence bars, the fitted curve and each
-    /// fitted term, one panel per triad.
-    pub fn svg(&self) -> String {
-        crate::plot::svg(self)
-    }
-
-    /// Write `allan.csv`, `noise.toml`, `imu.yaml`, `allan.svg` and `summary.txt` into `dir`
-    /// (created if needed; each file written to a temporary name, then renamed).
-    pub fn write_all(
-        &self,
-        dir: &Path,
-        profile_name: &str,
-        source: &str,
-        topic: &str,
-    ) -> Result<Vec<PathBuf>> {
-        std::fs::create_dir_all(dir).map_err(|e| AllanError::io(dir, e))?;
-        let mut toml =
-            String::from("# Fitted by `vimu allan`; noise_sigma holds the 1-sigma fit uncertainties.\n");
-        toml.push_str(&self.profile(profile_name, source).to_toml_string());
-        let files = [
-            ("allan.csv", self.allan_csv()),
-            ("noise.toml", toml),
-            ("imu.yaml", self.kalibr_yaml(topic)),
-            ("allan.svg", self.svg()),
-            ("summary.txt", self.summary()),
-        ];
-        let mut out = Vec::new();
-        for (name, text) in files {
-            let p = dir.join(name);
-            atomic_write(&p, &text)?;
-            out.push(p);
-        }
-        Ok(out)
     }
 }

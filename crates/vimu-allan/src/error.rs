@@ -56,3 +56,14 @@ impl AllanError {
         }
     }
 }
+
+/// A profile parameter that must be finite and non-negative.
+pub(crate) fn check_nonneg(values: &[f64], what: &'static str) -> Result<()> {
+    if values.iter().any(|x| !x.is_finite() || *x < 0.0) {
+        return Err(AllanError::param(
+            what,
+            format!("must be finite and >= 0, got {values:?}"),
+        ));
+    }
+    Ok(())
+}

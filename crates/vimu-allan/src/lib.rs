@@ -17,6 +17,7 @@ pub mod ci;
 pub mod cli;
 pub mod csvio;
 pub mod error;
+mod export;
 pub mod fit;
 mod plot;
 pub mod profile;

@@ -13,7 +13,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{AllanError, Result};
+use crate::error::{AllanError, Result, check_nonneg};
 use crate::thermal::{AccelThermal, GyroThermal, ThermalEnvironment};
 use crate::units::*;
 
@@ -44,7 +44,7 @@ pub enum BiasInstabilityModel {
     },
     /// A sum of first-order Gauss-Markov processes with log-spaced correlation times and equal
     /// variances: a flicker-like flat Allan floor √(2 ln2/π)·B, σ² within 5 % of the floor
-    /// from 4·`tau_min_s` to `tau_max_s`/2 (see [`crate::synth::bias_instability_terms`]).
+    /// from 4·`tau_min_s` to `tau_max_s`/2 (see `synth::bias_instability_terms`).
     GaussMarkovSum {
         /// Shortest correlation time (s).
         tau_min_s: f64,
@@ -280,16 +280,6 @@ fn check_terms(t: &NoiseTerms, what: &'static str) -> Result<()> {
         return Err(AllanError::param(
             what,
             format!("rate ramp must be finite, got {:?}", t.r),
-        ));
-    }
-    Ok(())
-}
-
-pub(crate) fn check_nonneg(values: &[f64], what: &'static str) -> Result<()> {
-    if values.iter().any(|x| !x.is_finite() || *x < 0.0) {
-        return Err(AllanError::param(
-            what,
-            format!("must be finite and >= 0, got {values:?}"),
         ));
     }
     Ok(())

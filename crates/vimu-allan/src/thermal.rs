@@ -31,8 +31,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{AllanError, Result};
-use crate::profile::check_nonneg;
+use crate::error::{AllanError, Result, check_nonneg};
 use crate::units::{acc_from_mg, rate_from_deg_h};
 
 /// The `[thermal]` section of a profile: the environment of each power-on and the unit's

@@ -13,7 +13,7 @@
 use std::f64::consts::PI;
 
 /// Standard gravity (m/s²), used for every g-based unit.
-pub const G0: f64 = 9.80665;
+pub use vimu_core::G0;
 /// Seconds per hour.
 pub const HOUR: f64 = 3600.0;
 /// Degrees per radian.

@@ -1,5 +1,5 @@
 //! The curvilinear frame around a geodetic origin, in which the simulator's local metres and
-//! the analytic and spline trajectories ([`crate::traj`]) are exact geodetic paths.
+//! the analytic and spline trajectories (`traj`) are exact geodetic paths.
 
 use crate::earth::{Geodetic, radii, radii_lat_derivative};
 use nalgebra::Vector3;

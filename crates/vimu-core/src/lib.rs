@@ -53,6 +53,10 @@
 //! For scale: a 0.01 deg/h gyro bias tilts 4.8e-8 rad and a 25 µg accelerometer bias gives
 //! 2.5e-4 m/s²; the algorithmic errors above sit orders of magnitude below both.
 
+/// Standard gravity, m/s²: the "g" of accelerometer units (mg, µg, g-sensitivity), not the
+/// local gravity of the navigation equations ([`earth`]).
+pub const G0: f64 = 9.80665;
+
 pub mod align;
 pub mod attitude;
 pub mod curvilinear;

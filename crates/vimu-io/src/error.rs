@@ -1,9 +1,10 @@
 //! The one error type of this crate. Every variant names the file; those that concern one
 //! line name it too (1-based, as an editor shows it).
 
+use std::fmt;
 use std::path::PathBuf;
 
-use crate::validate::FindingKind;
+use serde::{Deserialize, Serialize};
 
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
@@ -66,6 +67,72 @@ impl Error {
         Error::Format {
             path: path.into(),
             what: what.into(),
+        }
+    }
+}
+
+/// The kind of a validation finding; [`Error::Invalid`] names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FindingKind {
+    /// No data rows at all (always an error).
+    EmptyFile,
+    /// A row with fewer fields than the format needs.
+    ShortRow,
+    /// A row with more fields than the format has.
+    LongRow,
+    /// A field that is not a number (or not a known status word).
+    NonNumeric,
+    /// NaN or infinite value.
+    NonFinite,
+    /// An increment interval that is not positive.
+    BadInterval,
+    /// A value outside its physical range (latitude beyond ±90°, negative standard deviation).
+    OutOfRange,
+    /// A stamp earlier than the previous one.
+    TimeBackwards,
+    /// A stamp equal to the previous one.
+    DuplicateStamp,
+    /// An interval longer than `gap_factor` nominal intervals (note).
+    Gap,
+    /// Interval spread larger than `jitter_tolerance` of the nominal interval (note).
+    RateJitter,
+    /// A long run of one value at the channel's extreme: clipping.
+    Saturation,
+    /// A channel that never changes (note).
+    ConstantChannel,
+    /// Accelerometer magnitude near 1: the data are in g, not m/s².
+    AccelInG,
+    /// Gyro values too large for rad/s: the data are in degrees.
+    GyroInDeg,
+}
+
+impl fmt::Display for FindingKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FindingKind {
+    /// The snake_case name, as in serialized reports.
+    pub fn name(&self) -> &'static str {
+        use FindingKind::*;
+        match self {
+            EmptyFile => "empty_file",
+            ShortRow => "short_row",
+            LongRow => "long_row",
+            NonNumeric => "non_numeric",
+            NonFinite => "non_finite",
+            BadInterval => "bad_interval",
+            OutOfRange => "out_of_range",
+            TimeBackwards => "time_backwards",
+            DuplicateStamp => "duplicate_stamp",
+            Gap => "gap",
+            RateJitter => "rate_jitter",
+            Saturation => "saturation",
+            ConstantChannel => "constant_channel",
+            AccelInG => "accel_in_g",
+            GyroInDeg => "gyro_in_deg",
         }
     }
 }

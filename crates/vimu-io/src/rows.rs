@@ -246,6 +246,35 @@ fn parse_chunk<T>(
     out
 }
 
+/// Parses the fields at `idx` of one data line into `out`. A missing field (`ShortRow`), an
+/// extra field beyond `n_fields` (`LongRow`) or a field that is not a number (`NonNumeric`)
+/// is a defect: an error under Strict, `Ok(false)` (row dropped, reported) under Repair.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn numeric_row<'a>(
+    ck: &mut crate::validate::Checker,
+    line_no: usize,
+    line: &'a str,
+    delim: Delimiter,
+    idx: &[usize],
+    n_fields: Option<usize>,
+    fields: &mut Vec<&'a str>,
+    out: &mut [f64],
+) -> crate::Result<bool> {
+    let fmt = RowFormat {
+        comments: &[],
+        delim,
+        columns: idx,
+        n_fields,
+    };
+    match exact_row(line, &fmt, fields, out) {
+        Ok(()) => Ok(true),
+        Err(p) => {
+            crate::validate::bad_row(ck, p.kind(), line_no, || p.message())?;
+            Ok(false)
+        }
+    }
+}
+
 /// The common case in one pass: every field splits and parses as is. `false` sends the
 /// line to [`exact_row`].
 #[inline]

@@ -105,7 +105,7 @@ pub fn data_lines<'a>(text: &'a str, comments: &'a [char]) -> impl Iterator<Item
 
 /// The first data line of `text` (as [`data_lines`] gives it, with its number) and the text
 /// after that line, with the number of its first line: the header and the body that
-/// [`crate::rows::map_rows`] reads.
+/// the row reader (`rows::map_rows`) reads.
 pub fn header_and_body<'a>(
     text: &'a str,
     comments: &'a [char],
@@ -261,35 +261,6 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let mut f = AtomicFile::create(path)?;
     f.write_all(bytes)?;
     f.commit().map(|_| ())
-}
-
-/// Parses the fields at `idx` of one data line into `out`. A missing field (`ShortRow`), an
-/// extra field beyond `n_fields` (`LongRow`) or a field that is not a number (`NonNumeric`)
-/// is a defect: an error under Strict, `Ok(false)` (row dropped, reported) under Repair.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn numeric_row<'a>(
-    ck: &mut crate::validate::Checker,
-    line_no: usize,
-    line: &'a str,
-    delim: Delimiter,
-    idx: &[usize],
-    n_fields: Option<usize>,
-    fields: &mut Vec<&'a str>,
-    out: &mut [f64],
-) -> Result<bool> {
-    let fmt = crate::rows::RowFormat {
-        comments: &[],
-        delim,
-        columns: idx,
-        n_fields,
-    };
-    match crate::rows::exact_row(line, &fmt, fields, out) {
-        Ok(()) => Ok(true),
-        Err(p) => {
-            crate::validate::bad_row(ck, p.kind(), line_no, || p.message())?;
-            Ok(false)
-        }
-    }
 }
 
 /// A field as shown in a message: at most 40 characters.

@@ -10,15 +10,15 @@
 //! [`ValidationReport`] in their run manifest.
 
 use std::collections::BTreeMap;
-use std::fmt;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::error::FindingKind;
 use crate::error::{Error, Result};
 
 /// Standard gravity, m/s², used to convert accelerometer data given in g.
-pub const G0: f64 = 9.80665;
+pub use vimu_core::G0;
 
 /// What to do with a defect.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -29,71 +29,6 @@ pub enum Strictness {
     Strict,
     /// Defects are repaired where a repair exists and reported.
     Repair,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum FindingKind {
-    /// No data rows at all (always an error).
-    EmptyFile,
-    /// A row with fewer fields than the format needs.
-    ShortRow,
-    /// A row with more fields than the format has.
-    LongRow,
-    /// A field that is not a number (or not a known status word).
-    NonNumeric,
-    /// NaN or infinite value.
-    NonFinite,
-    /// An increment interval that is not positive.
-    BadInterval,
-    /// A value outside its physical range (latitude beyond ±90°, negative standard deviation).
-    OutOfRange,
-    /// A stamp earlier than the previous one.
-    TimeBackwards,
-    /// A stamp equal to the previous one.
-    DuplicateStamp,
-    /// An interval longer than `gap_factor` nominal intervals (note).
-    Gap,
-    /// Interval spread larger than `jitter_tolerance` of the nominal interval (note).
-    RateJitter,
-    /// A long run of one value at the channel's extreme: clipping.
-    Saturation,
-    /// A channel that never changes (note).
-    ConstantChannel,
-    /// Accelerometer magnitude near 1: the data are in g, not m/s².
-    AccelInG,
-    /// Gyro values too large for rad/s: the data are in degrees.
-    GyroInDeg,
-}
-
-impl fmt::Display for FindingKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FindingKind {
-    /// The snake_case name, as in serialized reports.
-    pub fn name(&self) -> &'static str {
-        use FindingKind::*;
-        match self {
-            EmptyFile => "empty_file",
-            ShortRow => "short_row",
-            LongRow => "long_row",
-            NonNumeric => "non_numeric",
-            NonFinite => "non_finite",
-            BadInterval => "bad_interval",
-            OutOfRange => "out_of_range",
-            TimeBackwards => "time_backwards",
-            DuplicateStamp => "duplicate_stamp",
-            Gap => "gap",
-            RateJitter => "rate_jitter",
-            Saturation => "saturation",
-            ConstantChannel => "constant_channel",
-            AccelInG => "accel_in_g",
-            GyroInDeg => "gyro_in_deg",
-        }
-    }
 }
 
 /// What was done about a finding.

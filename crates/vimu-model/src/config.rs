@@ -342,7 +342,7 @@ impl Default for SampleConfig {
 }
 
 /// A whole run configuration.
-/// The sequence-level slow-error model (`crate::slow`): block means of the low-cost IMU,
+/// The sequence-level slow-error model (the `slow` module): block means of the low-cost IMU,
 /// its temperature and the temperature's rate in, the slow error (low-cost minus reference,
 /// block means) out, over minutes of context.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

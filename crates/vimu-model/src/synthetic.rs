@@ -105,7 +105,7 @@ pub fn write_sequence(dir: &Path, name: &str, spec: &SynthSpec, seed: u64) -> Re
     let truth = |t: f64| -> ([f64; 3], [f64; 3]) {
         let g = std::array::from_fn(|i| eval(&gyro[i], t) + eval(&body_g[i], t));
         let mut a: [f64; 3] = std::array::from_fn(|i| eval(&acc[i], t) + eval(&body_a[i], t));
-        a[2] -= 9.80665; // forward-right-down body at rest: specific force points up (−z).
+        a[2] -= vimu_core::G0; // forward-right-down body at rest: specific force points up (−z).
         (g, a)
     };
     let mut low = Vec::with_capacity(n);

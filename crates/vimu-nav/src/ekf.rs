@@ -36,7 +36,7 @@ use vimu_core::{Geodetic, IncrementSample, NavState, mechanize_step};
 use vimu_io::GnssFix;
 
 use crate::constraints::{Constraints, Odometer, StaticDetector, point_velocity};
-use crate::input::{InitialState, in_outage};
+use crate::input::{ImuErrors, InitialState, in_outage};
 use crate::solution::{NavSample, SampleStd};
 use crate::{ImuStochastic, NavError};
 
@@ -59,32 +59,12 @@ const SA: usize = 18;
 /// The odometer scale factor (`k = k̂ + δk`), in the 22-state filter.
 const OD: usize = 21;
 
-/// Current IMU error estimates, SI.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ImuErrors {
-    pub gyro_bias: Vector3<f64>,
-    pub accel_bias: Vector3<f64>,
-    pub gyro_scale: Vector3<f64>,
-    pub accel_scale: Vector3<f64>,
-}
-
-impl ImuErrors {
-    /// The increment with these errors removed.
-    pub fn compensate(&self, s: &IncrementSample) -> IncrementSample {
-        IncrementSample {
-            t: s.t,
-            dt: s.dt,
-            dtheta: (s.dtheta - self.gyro_bias * s.dt).component_div(&self.gyro_scale.add_scalar(1.0)),
-            dvel: (s.dvel - self.accel_bias * s.dt).component_div(&self.accel_scale.add_scalar(1.0)),
-        }
-    }
-
-    fn correct<const N: usize>(&mut self, dx: &VecN<N>) {
-        self.gyro_bias += dx.fixed_rows::<3>(BG);
-        self.accel_bias += dx.fixed_rows::<3>(BA);
-        self.gyro_scale += dx.fixed_rows::<3>(SG);
-        self.accel_scale += dx.fixed_rows::<3>(SA);
-    }
+/// Adds the bias and scale-factor part of an error-state correction.
+fn correct_imu_errors<const N: usize>(e: &mut ImuErrors, dx: &VecN<N>) {
+    e.gyro_bias += dx.fixed_rows::<3>(BG);
+    e.accel_bias += dx.fixed_rows::<3>(BA);
+    e.gyro_scale += dx.fixed_rows::<3>(SG);
+    e.accel_scale += dx.fixed_rows::<3>(SA);
 }
 
 /// Filter settings.
@@ -359,7 +339,7 @@ impl<'m, const N: usize> Engine<'m, N> {
         self.p = (self.p + self.p.transpose()) * 0.5;
         let (dx, nis) = (k * z, (z.transpose() * s_inv * z)[0]);
         correct_state(&mut self.state, &dx);
-        self.errs.correct(&dx);
+        correct_imu_errors(&mut self.errs, &dx);
         if N > OD {
             self.odo_scale += dx[OD];
         }
@@ -865,7 +845,7 @@ mod tests {
         let mut tru = *est;
         correct_state(&mut tru, dx0);
         let mut errs = ImuErrors::default();
-        errs.correct(dx0);
+        correct_imu_errors(&mut errs, dx0);
         let raw = IncrementSample {
             t: 0.0,
             dt: 1.0,

@@ -21,7 +21,27 @@ use vimu_core::{Euler, Geodetic, IncrementSample, NavState};
 use vimu_io::GnssFix;
 
 use crate::NavError;
-use crate::ekf::ImuErrors;
+
+/// Current IMU error estimates, SI.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ImuErrors {
+    pub gyro_bias: Vector3<f64>,
+    pub accel_bias: Vector3<f64>,
+    pub gyro_scale: Vector3<f64>,
+    pub accel_scale: Vector3<f64>,
+}
+
+impl ImuErrors {
+    /// The increment with these errors removed.
+    pub fn compensate(&self, s: &IncrementSample) -> IncrementSample {
+        IncrementSample {
+            t: s.t,
+            dt: s.dt,
+            dtheta: (s.dtheta - self.gyro_bias * s.dt).component_div(&self.gyro_scale.add_scalar(1.0)),
+            dvel: (s.dvel - self.accel_bias * s.dt).component_div(&self.accel_scale.add_scalar(1.0)),
+        }
+    }
+}
 
 /// Input checks and repairs.
 #[derive(Clone, Debug, PartialEq)]

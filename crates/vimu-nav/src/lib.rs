@@ -31,12 +31,12 @@ pub mod solution;
 pub mod stochastic;
 
 pub use constraints::{Constraints, Nhc, Odometer, OdometerSample, Zupt};
-pub use ekf::{EkfConfig, EkfOutput, ImuErrors, run_ekf, run_ins};
+pub use ekf::{EkfConfig, EkfOutput, run_ekf, run_ins};
 pub use graph::{
     FactorGraphBackend, GraphEpoch, GraphError, GraphProblem, GraphSolution, ImuNoise, NavCovariance,
     PyGtsam, SolveMode,
 };
-pub use input::{InitialState, InputConfig, Prepared, align_moving, outage_windows, prepare};
+pub use input::{ImuErrors, InitialState, InputConfig, Prepared, align_moving, outage_windows, prepare};
 pub use metrics::{ErrorSeries, Stats, Table, compare, gap_closed, improvement};
 pub use smoother::{EarthHandling, SmootherConfig, SmootherOutput, run_smoother};
 pub use solution::{NavSample, SampleStd, read_solution, write_solution};

@@ -21,7 +21,6 @@ use crate::input::{
 };
 use crate::metrics::{ErrorSeries, Stats, Table, as_truth, compare, outage_errors, shift_point};
 use crate::plot::{Series, cdf_points, line_chart};
-pub use crate::recording::{RecordingConfig, scenario_from_files};
 use crate::smoother::{EarthHandling, SmootherConfig, run_smoother};
 use crate::solution::{NavSample, write_solution};
 use crate::{EkfConfig, ImuStochastic, NavError, PyGtsam, SolveMode, run_ekf, run_ins};

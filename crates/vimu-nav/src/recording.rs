@@ -137,7 +137,7 @@ pub struct ImuConfig {
     pub rate_hz: f64,
     /// How far the IMU's forward axis (after the mounting) points right of the direction of
     /// travel, deg, or `"estimate"` (from the side slip of a first EKF pass over straight
-    /// driving, [`crate::heading`]). Default 0.
+    /// driving, `heading`). Default 0.
     #[serde(default)]
     pub heading_offset_deg: HeadingOffsetSetting,
 }

@@ -45,11 +45,12 @@ use vimu_core::{Geodetic, IncrementSample, Mechanizer, NavState};
 use vimu_io::GnssFix;
 
 use crate::constraints::{Constraints, StaticDetector, Zupt};
-use crate::ekf::{EkfConfig, ImuErrors, Mat9, run_ekf};
+use crate::ekf::{EkfConfig, Mat9, run_ekf};
 use crate::graph::{
     EpochConstraints, FactorGraphBackend, GnssPosition, GraphEpoch, GraphProblem, GraphSolution, GraphState,
     ImuMeasurement, ImuNoise, NavCovariance, PointRate, PriorSigmas, SolveMode,
 };
+use crate::input::ImuErrors;
 use crate::input::{InitialState, in_outage};
 use crate::solution::{NavSample, SampleStd};
 use crate::{ImuStochastic, NavError};

@@ -6,7 +6,8 @@
 use std::path::{Path, PathBuf};
 
 use vimu_nav::input::mounting_dcm;
-use vimu_nav::pipeline::{InitMode, RecordingConfig, RunSpec, Solver, run, scenario_from_files};
+use vimu_nav::pipeline::{InitMode, RunSpec, Solver, run};
+use vimu_nav::recording::{RecordingConfig, scenario_from_files};
 use vimu_nav::{EarthHandling, InputConfig, SolveMode};
 
 fn data() -> Option<PathBuf> {

@@ -20,7 +20,33 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 use vimu_io::GnssStatus;
 
-use crate::scenario::Scene;
+/// What the antenna sees along a stretch of route; decides GNSS quality there.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
+#[serde(rename_all = "snake_case")]
+pub enum Scene {
+    /// Open sky: RTK fixed, centimetre errors.
+    OpenSky,
+    /// Urban canyon: float/single solutions, multipath, dropouts.
+    Urban,
+    /// Street trees: float with decimetre errors, frequent fix loss.
+    Trees,
+    /// Under and on elevated roads: float, multipath and short outages under the decks.
+    Elevated,
+    /// Tunnel: no GNSS at all.
+    Tunnel,
+}
+
+impl Scene {
+    pub fn name(self) -> &'static str {
+        match self {
+            Scene::OpenSky => "open_sky",
+            Scene::Urban => "urban",
+            Scene::Trees => "trees",
+            Scene::Elevated => "elevated",
+            Scene::Tunnel => "tunnel",
+        }
+    }
+}
 
 /// GNSS quality in one scene. σ are 1σ per horizontal axis and vertical, m.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -26,8 +26,7 @@ use vimu_core::attitude::{quat_from_rotvec, rotvec_from_quat};
 use vimu_io::lidar::{LidarReturn, LidarWriter, beam_direction};
 
 use crate::SimError;
-use crate::mjcf::flip;
-use crate::scene::{GROUND_PLANE, Structure};
+use crate::scene::{GROUND_PLANE, Structure, flip};
 
 /// VLP-16 laser elevations in firing order, deg.
 const VLP16_ELEVATIONS: [f64; 16] = [

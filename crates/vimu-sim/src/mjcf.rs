@@ -12,7 +12,7 @@
 //! mounting angles in the scenario are in the vimu body frame (forward-right-down), so both
 //! convert with `F = diag(1, -1, -1)`: `p_mj = F p`, `R_mj = F R F`.
 
-use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector3};
 use std::fmt::Write;
 use vimu_core::Euler;
 
@@ -21,10 +21,7 @@ use crate::scenario::{MountSpec, SensorSpec};
 pub const MOUNTS_MARKER: &str = "<!--VIMU_MOUNTS-->";
 pub const SENSORS_MARKER: &str = "<!--VIMU_SENSORS-->";
 
-/// `diag(1, -1, -1)`: NED from MuJoCo world, FRD from MuJoCo body frame (and back).
-pub fn flip() -> Matrix3<f64> {
-    Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))
-}
+pub use crate::scene::flip;
 
 /// Name of the site of an IMU role ("lowcost", "reference").
 pub fn imu_site(role: &str) -> String {

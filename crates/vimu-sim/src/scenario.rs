@@ -11,33 +11,7 @@ use std::path::{Path, PathBuf};
 
 use crate::SimError;
 
-/// What the antenna sees along a stretch of route; decides GNSS quality there.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
-#[serde(rename_all = "snake_case")]
-pub enum Scene {
-    /// Open sky: RTK fixed, centimetre errors.
-    OpenSky,
-    /// Urban canyon: float/single solutions, multipath, dropouts.
-    Urban,
-    /// Street trees: float with decimetre errors, frequent fix loss.
-    Trees,
-    /// Under and on elevated roads: float, multipath and short outages under the decks.
-    Elevated,
-    /// Tunnel: no GNSS at all.
-    Tunnel,
-}
-
-impl Scene {
-    pub fn name(self) -> &'static str {
-        match self {
-            Scene::OpenSky => "open_sky",
-            Scene::Urban => "urban",
-            Scene::Trees => "trees",
-            Scene::Elevated => "elevated",
-            Scene::Tunnel => "tunnel",
-        }
-    }
-}
+pub use crate::gnss::Scene;
 
 /// Which platform the scenario moves.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -7,12 +7,15 @@
 //! plane 0. The geometry is written here, not read back from MuJoCo, so the planes are an
 //! independent truth for the ray casts that hit them.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write;
 use vimu_io::lidar::Plane;
 
-use crate::mjcf::flip;
+/// `diag(1, -1, -1)`: NED from MuJoCo world, FRD from MuJoCo body frame (and back).
+pub fn flip() -> Matrix3<f64> {
+    Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0))
+}
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

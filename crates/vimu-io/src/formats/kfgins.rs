@@ -13,8 +13,9 @@ use vimu_core::{ImuSeries, IncrementSample};
 
 use super::generic::{TextImuSpec, read_text_imu, write_maybe_gz};
 use crate::error::{Error, Result};
+use crate::rows::numeric_row;
 use crate::sequence::{GnssFix, GnssStatus, TruthSample, check_fixes, check_truth, deg_for};
-use crate::text::{Delimiter, data_lines, fmt_f64, numeric_row, read_text};
+use crate::text::{Delimiter, data_lines, fmt_f64, read_text};
 use crate::time::{gps_to_week_sow, week_sow_to_gps};
 use crate::validate::{Checker, FindingKind, ValidationConfig, ValidationReport};
 

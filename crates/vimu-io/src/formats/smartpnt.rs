@@ -18,10 +18,9 @@ use vimu_core::ImuSeries;
 use vimu_core::earth::{Geodetic, dcm_ecef_to_ned, ecef_to_geodetic, geodetic_to_ecef};
 
 use crate::error::{Error, Result};
+use crate::rows::numeric_row;
 use crate::sequence::{ImuKind, TruthSample, check_truth, rows_to_series};
-use crate::text::{
-    Delimiter, data_lines, fmt_f64, numeric_row, parse_f64, read_bytes, read_text, write_atomic,
-};
+use crate::text::{Delimiter, data_lines, fmt_f64, parse_f64, read_bytes, read_text, write_atomic};
 use crate::time::{gps_to_week_sow, week_sow_to_gps};
 use crate::validate::{
     Action, Checker, FindingKind, ImuRow, ValidationConfig, ValidationReport, check_imu_rows,

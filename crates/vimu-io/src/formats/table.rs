@@ -22,8 +22,9 @@ use serde::Deserialize;
 
 use super::generic::{AngleUnit, HeaderMode, TimeInput};
 use crate::error::{Error, Result};
+use crate::rows::numeric_row;
 use crate::sequence::{GnssFix, GnssStatus, TruthSample, check_fixes, check_truth};
-use crate::text::{Delimiter, data_lines, numeric_row, parse_f64, read_text};
+use crate::text::{Delimiter, data_lines, parse_f64, read_text};
 use crate::time::{unix_gpst_to_gps, week_sow_to_gps};
 use crate::validate::{Checker, ValidationConfig, ValidationReport};
 

@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::Result;
-use crate::text::{Delimiter, RowWriter, data_lines, match_header, numeric_row, read_text};
+use crate::rows::numeric_row;
+use crate::text::{Delimiter, RowWriter, data_lines, match_header, read_text};
 use crate::validate::{Action, Checker, FindingKind, ValidationConfig, order_and_rate};
 
 /// The forward speed of the odometer's point (a wheel or the mean of an axle's wheels) at `t`,
