@@ -63,6 +63,7 @@ pub mod curvilinear;
 pub mod earth;
 pub mod imu;
 pub mod mech;
+pub mod stats;
 pub mod traj;
 
 pub use align::{AlignError, attitude_from_velocity, coarse_align_increments, coarse_align_static};

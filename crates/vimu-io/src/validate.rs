@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::error::FindingKind;
 use crate::error::{Error, Result};
+use vimu_core::stats::{median, quantile_rounded};
 
 /// Standard gravity, m/s², used to convert accelerometer data given in g.
 pub use vimu_core::G0;
@@ -303,24 +304,6 @@ pub(crate) fn position_ok(
     }
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let mid = v.len() / 2;
-    let (_, m, _) = v.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
-    *m
-}
-
-fn quantile(v: &mut [f64], q: f64) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let k = ((v.len() - 1) as f64 * q).round() as usize;
-    let (_, m, _) = v.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
-    *m
-}
-
 /// Nominal rate, gaps and jitter of increasing stamps; returns the nominal interval.
 pub(crate) fn rate_notes(times: &[f64], lines: &[usize], ck: &mut Checker, jitter: bool) -> f64 {
     if times.len() < 2 {
@@ -480,7 +463,7 @@ pub(crate) fn check_imu_rows(
     }
     let mut gmag: Vec<f64> = rows.iter().map(|r| rate(r, r.g)).collect();
     let gmax = gmag.iter().cloned().fold(0.0, f64::max);
-    let g95 = quantile(&mut gmag, 0.95);
+    let g95 = quantile_rounded(&mut gmag, 0.95);
     if g95 > ck.cfg.gyro_deg_p95_rad_s || gmax > ck.cfg.gyro_deg_max_rad_s {
         ck.defect(
             FindingKind::GyroInDeg,
@@ -566,13 +549,6 @@ pub(crate) fn bad_row(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn median_and_quantile() {
-        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
-        assert_eq!(quantile(&mut [5.0, 1.0, 4.0, 2.0, 3.0], 1.0), 5.0);
-        assert_eq!(quantile(&mut [5.0, 1.0, 4.0, 2.0, 3.0], 0.0), 1.0);
-    }
 
     #[test]
     fn report_serializes_to_toml_and_back() {

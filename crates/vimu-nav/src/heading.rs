@@ -42,15 +42,11 @@ pub fn heading_offset(solution: &[NavSample], min_speed: f64, max_yaw_rate: f64)
     if slip.len() < 100 {
         return None;
     }
-    let median = |x: &mut Vec<f64>| {
-        x.sort_by(f64::total_cmp);
-        x[x.len() / 2]
-    };
-    let m = median(&mut slip);
+    let m = vimu_core::stats::median(&mut slip);
     let mut dev: Vec<f64> = slip.iter().map(|s| (s - m).abs()).collect();
     Some(HeadingOffset {
         offset: -m,
-        spread: median(&mut dev),
+        spread: vimu_core::stats::median(&mut dev),
         samples: slip.len(),
     })
 }

@@ -140,19 +140,9 @@ impl ErrorSeries {
     }
 }
 
-/// The `q` quantile of sorted values, linear between order statistics.
-pub fn percentile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let x = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
-    let (i, f) = (x.floor() as usize, x - x.floor());
-    if i + 1 < sorted.len() {
-        sorted[i] * (1.0 - f) + sorted[i + 1] * f
-    } else {
-        sorted[i]
-    }
-}
+/// The `q` quantile of sorted values, linear between order statistics (CEP95 as the peers
+/// report it).
+pub use vimu_core::stats::quantile_linear as percentile;
 
 /// RMS, MAX and CEP95 per axis (E, N, U in m; yaw, pitch, roll in deg).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -102,14 +102,7 @@ pub fn fit_plane(points: &[Vector3<f64>], toward: &Vector3<f64>) -> Option<Fit> 
 }
 
 /// The value below which a fraction `q` of `v` lies (nearest rank); `v` is sorted here.
-pub fn percentile(v: &mut [f64], q: f64) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let k = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len());
-    v[k - 1]
-}
+pub use vimu_core::stats::quantile_nearest_rank as percentile;
 
 fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
