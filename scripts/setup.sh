@@ -7,7 +7,9 @@ set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 deps="$root/.deps"
 py_target="$deps/py"
-stamp_version="torch-2.13.0+cu13rt-13.0.96+cupti-13.0.85+mujoco-3.17.0+gtsam-4.3.0+numpy-2.4.6+v1"
+# shellcheck source=../native-versions.env
+. "$root/native-versions.env"
+stamp_version="torch-$TORCH+cu13rt-$NVIDIA_CUDA_RUNTIME+cupti-$NVIDIA_CUDA_CUPTI+mujoco-$MUJOCO+gtsam-$GTSAM+numpy-$NUMPY+v1"
 
 # The Python whose shared libpython the embedded GTSAM route links against. pyo3 needs a
 # CPython built with --enable-shared; the pyenv 3.11 on this machine kind is one.
@@ -49,16 +51,16 @@ mkdir -p "$deps"
 # $ORIGIN/../../nvidia/cu13/lib, so the CUDA runtime and CUPTI wheels land where it looks.
 "$python" -m pip install --quiet --disable-pip-version-check --no-deps --upgrade \
   --target "$py_target" \
-  torch==2.13.0 \
-  nvidia-cuda-runtime==13.0.96 \
-  nvidia-cuda-cupti==13.0.85 \
-  mujoco==3.17.0 \
-  gtsam==4.3.0 \
-  numpy==2.4.6
+  "torch==$TORCH" \
+  "nvidia-cuda-runtime==$NVIDIA_CUDA_RUNTIME" \
+  "nvidia-cuda-cupti==$NVIDIA_CUDA_CUPTI" \
+  "mujoco==$MUJOCO" \
+  "gtsam==$GTSAM" \
+  "numpy==$NUMPY"
 
 # mujoco-rs wants a folder holding a file named exactly libmujoco.so.
 mkdir -p "$deps/mujoco-link"
-mj=$(ls "$py_target"/mujoco/libmujoco.so.3.17.0)
+mj=$(ls "$py_target/mujoco/libmujoco.so.$MUJOCO")
 ln -sfn "$mj" "$deps/mujoco-link/libmujoco.so"
 ln -sfn "$python" "$deps/python3"
 "$python" -c 'import sysconfig; print(sysconfig.get_config_var("LIBDIR"))' > "$deps/python-libdir"

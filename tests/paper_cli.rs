@@ -140,6 +140,19 @@ fn tiny_paper_run_writes_every_table_and_figure() {
         "{stages:?}"
     );
     assert!(manifest.get("finished_utc").is_some());
+    // The recorded MuJoCo version is the one installed: the library the link points to.
+    let mujoco = std::fs::canonicalize(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/.deps/mujoco-link/libmujoco.so"
+    ))
+    .unwrap();
+    assert_eq!(
+        mujoco.file_name().unwrap().to_string_lossy(),
+        format!(
+            "libmujoco.so.{}",
+            manifest["versions"]["mujoco"].as_str().unwrap()
+        )
+    );
 
     // --resume keeps every stage but the report, which it rebuilds to the same tables.
     let again = vimu()

@@ -231,10 +231,20 @@ pub(crate) fn versions() -> Versions {
     Versions {
         vimu: env!("CARGO_PKG_VERSION").into(),
         git_commit: git_commit(),
-        libtorch: "2.13.0".into(),
-        mujoco: "3.17.0".into(),
-        gtsam: "4.3.0".into(),
+        libtorch: native_version("TORCH").into(),
+        mujoco: native_version("MUJOCO").into(),
+        gtsam: native_version("GTSAM").into(),
     }
+}
+
+/// A version from `native-versions.env`, the file `scripts/setup.sh` installs from, as it was
+/// when this program was built.
+fn native_version(key: &str) -> &'static str {
+    include_str!("../../native-versions.env")
+        .lines()
+        .filter_map(|l| l.split_once('='))
+        .find(|(k, _)| k.trim() == key)
+        .map_or("unknown", |(_, v)| v.trim())
 }
 
 fn git_commit() -> String {

@@ -44,15 +44,17 @@ pub fn library_dirs(deps: &Path, which: Native) -> Result<Vec<PathBuf>, String> 
                 .map(Path::to_path_buf)
                 .unwrap_or_default(),
         ]),
-        // Linking finds libmujoco.so in the link folder; the loader looks for its SONAME,
-        // libmujoco.so.3.17.0, which sits in the wheel's own folder.
-        Native::Mujoco => Ok(vec![
-            need(deps.join("mujoco-link"), "MuJoCo link folder")?,
-            need(deps.join("py/mujoco/libmujoco.so.3.17.0"), "libmujoco")?
-                .parent()
-                .map(Path::to_path_buf)
-                .unwrap_or_default(),
-        ]),
+        // Linking finds libmujoco.so in the link folder; the loader looks for its SONAME
+        // (libmujoco.so.<version>), the file that link points to, in the wheel's own folder.
+        Native::Mujoco => {
+            let link = need(deps.join("mujoco-link/libmujoco.so"), "libmujoco")?;
+            let real =
+                std::fs::canonicalize(&link).map_err(|e| format!("{}: {e} ({FIX})", link.display()))?;
+            Ok(vec![
+                need(deps.join("mujoco-link"), "MuJoCo link folder")?,
+                real.parent().map(Path::to_path_buf).unwrap_or_default(),
+            ])
+        }
         Native::Python => {
             let file = need(deps.join("python-libdir"), "the Python library-folder record")?;
             let dir = std::fs::read_to_string(&file)
@@ -109,12 +111,20 @@ mod tests {
         std::fs::write(lib.join("libtorch_cpu.so"), b"").unwrap();
         std::fs::create_dir_all(root.join("mujoco-link")).unwrap();
         std::fs::create_dir_all(root.join("py/mujoco")).unwrap();
-        std::fs::write(root.join("py/mujoco/libmujoco.so.3.17.0"), b"").unwrap();
+        std::fs::write(root.join("py/mujoco/libmujoco.so.9.9.9"), b"").unwrap();
+        std::os::unix::fs::symlink(
+            root.join("py/mujoco/libmujoco.so.9.9.9"),
+            root.join("mujoco-link/libmujoco.so"),
+        )
+        .unwrap();
         std::fs::write(root.join("python-libdir"), format!("{}\n", lib.display())).unwrap();
         assert_eq!(library_dirs(&root, Native::Torch).unwrap(), vec![lib.clone()]);
         assert_eq!(
             library_dirs(&root, Native::Mujoco).unwrap(),
-            vec![root.join("mujoco-link"), root.join("py/mujoco")]
+            vec![
+                root.join("mujoco-link"),
+                std::fs::canonicalize(root.join("py/mujoco")).unwrap()
+            ]
         );
         assert_eq!(library_dirs(&root, Native::Python).unwrap(), vec![lib]);
         std::fs::remove_dir_all(&root).unwrap();
