@@ -8,7 +8,7 @@
 
 use std::path::Path;
 
-use vimu_io::rows::{RowFormat, RowProblem, map_rows};
+use vimu_io::rows::{MappedRows, RowFormat, RowProblem, map_rows};
 use vimu_io::text::{Delimiter, header_and_body, read_text};
 
 use crate::error::{AllanError, Result};
@@ -152,14 +152,112 @@ fn first_rows(body: &str, n: usize) -> &str {
     &body[..end]
 }
 
-/// Read a recording (through vimu-io's text reader: gzip, line numbers, every core).
-pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTable> {
-    let path = path.as_ref();
-    let err = |line: usize, problem: String| AllanError::File {
-        file: path.to_path_buf(),
-        line,
-        problem,
-    };
+/// Where the layout's columns are in a file's header.
+struct Columns {
+    header: Vec<String>,
+    header_line: usize,
+    time: Option<usize>,
+    /// Gyro x, y, z, then accelerometer x, y, z.
+    channels: [usize; 6],
+    temp: Option<usize>,
+}
+
+impl Columns {
+    fn find(
+        header: &str,
+        header_line: usize,
+        layout: &CsvLayout,
+        err: &impl Fn(usize, String) -> AllanError,
+    ) -> Result<Self> {
+        let header: Vec<String> = header.split(',').map(|s| s.trim().to_string()).collect();
+        let find = |name: &str| {
+            header.iter().position(|h| h == name).ok_or_else(|| {
+                err(
+                    header_line,
+                    format!("column '{name}' not in header (columns: {})", header.join(",")),
+                )
+            })
+        };
+        let time = layout.time_col.as_deref().map(find).transpose()?;
+        let mut channels = [0usize; 6];
+        for (k, name) in layout
+            .gyro_cols
+            .iter()
+            .chain(layout.accel_cols.iter())
+            .enumerate()
+        {
+            channels[k] = find(name)?;
+        }
+        let temp = layout
+            .temp_col
+            .as_deref()
+            .and_then(|name| header.iter().position(|h| h == name));
+        Ok(Columns {
+            header,
+            header_line,
+            time,
+            channels,
+            temp,
+        })
+    }
+
+    /// The fields read from each row: time (if any), the six channels, temperature (if any).
+    fn read(&self) -> Vec<usize> {
+        self.time
+            .into_iter()
+            .chain(self.channels)
+            .chain(self.temp)
+            .collect()
+    }
+
+    /// The words for a line that did not parse.
+    fn problem(&self, p: &RowProblem) -> String {
+        match p {
+            RowProblem::NonNumeric { field, text } => {
+                format!("column '{}': '{text}' is not a number", self.header[*field])
+            }
+            RowProblem::Short { found, .. } | RowProblem::Long { found, .. } => {
+                format!("{found} fields, header has {}", self.header.len())
+            }
+        }
+    }
+}
+
+/// The time stamps' checks: increasing, and every step within the tolerance of the first.
+#[derive(Default)]
+struct Stamps {
+    first: f64,
+    prev: f64,
+    first_step: f64,
+    n: usize,
+}
+
+impl Stamps {
+    fn push(&mut self, t: f64, tolerance: f64) -> std::result::Result<(), String> {
+        if self.n == 0 {
+            self.first = t;
+        } else {
+            let dt = t - self.prev;
+            if dt <= 0.0 {
+                return Err(format!("time {t} s does not increase (previous {} s)", self.prev));
+            }
+            if self.n == 1 {
+                self.first_step = dt;
+            } else if ((dt - self.first_step) / self.first_step).abs() > tolerance {
+                return Err(format!(
+                    "irregular time step {dt} s (first step {} s, tolerance {} %)",
+                    self.first_step,
+                    tolerance * 100.0
+                ));
+            }
+        }
+        self.prev = t;
+        self.n += 1;
+        Ok(())
+    }
+}
+
+fn check_layout(layout: &CsvLayout) -> Result<()> {
     if let Some(r) = layout.rate_hz
         && !(r.is_finite() && r > 0.0)
     {
@@ -171,36 +269,25 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
             "needed when the file has no time column",
         ));
     }
+    Ok(())
+}
+
+/// Read a recording (through vimu-io's text reader: gzip, line numbers, every core).
+pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTable> {
+    let path = path.as_ref();
+    let err = |line: usize, problem: String| AllanError::File {
+        file: path.to_path_buf(),
+        line,
+        problem,
+    };
+    check_layout(layout)?;
     let text = read_text(path)?;
     let (header, body, first_line) = header_and_body(&text, &['#']);
     let Some((header_line, header)) = header else {
         return Err(err(0, "no header and no data rows".into()));
     };
-    let header: Vec<String> = header.split(',').map(|s| s.trim().to_string()).collect();
-    let find = |name: &str| {
-        header.iter().position(|h| h == name).ok_or_else(|| {
-            err(
-                header_line,
-                format!("column '{name}' not in header (columns: {})", header.join(",")),
-            )
-        })
-    };
-    let time_idx = layout.time_col.as_deref().map(find).transpose()?;
-    let mut idx = [0usize; 6];
-    for (k, name) in layout
-        .gyro_cols
-        .iter()
-        .chain(layout.accel_cols.iter())
-        .enumerate()
-    {
-        idx[k] = find(name)?;
-    }
-    let temp_idx = layout
-        .temp_col
-        .as_deref()
-        .and_then(|name| header.iter().position(|h| h == name));
-    // Values per row: time (if any), the six channels, temperature (if any).
-    let columns: Vec<usize> = time_idx.into_iter().chain(idx).chain(temp_idx).collect();
+    let cols = Columns::find(header, header_line, layout, &err)?;
+    let read = cols.read();
     let body = layout.max_rows.map_or(body, |m| first_rows(body, m));
     // A row: its line and up to eight values (time, six channels, temperature).
     let rows = map_rows(
@@ -209,8 +296,8 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
         &RowFormat {
             comments: &['#'],
             delim: Delimiter::Comma,
-            columns: &columns,
-            n_fields: Some(header.len()),
+            columns: &read,
+            n_fields: Some(cols.header.len()),
         },
         |line, v| {
             let mut a = [0.0; 8];
@@ -220,84 +307,13 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
     );
     // The last line, for a file with too few rows (counting costs a pass over the text).
     let last_line = if rows.rows() < 3 {
-        header_line + body.lines().count()
+        cols.header_line + body.lines().count()
     } else {
         0
     };
     drop(text);
-    let scales = [
-        layout.gyro_to_rad_s,
-        layout.gyro_to_rad_s,
-        layout.gyro_to_rad_s,
-        layout.accel_to_m_s2,
-        layout.accel_to_m_s2,
-        layout.accel_to_m_s2,
-    ];
+    let table = collect(&rows, &cols, &read, layout, &err)?;
     let n = rows.rows();
-    let mut cols: [Vec<f64>; 6] = std::array::from_fn(|_| Vec::with_capacity(n));
-    let mut temps = Vec::with_capacity(if temp_idx.is_some() { n } else { 0 });
-    let (mut t_first, mut t_prev, mut dt_first) = (f64::NAN, f64::NAN, f64::NAN);
-    // The first defect in file order: a line that did not parse, or (below) a value or time
-    // stamp of a line before it.
-    let first_problem = rows.problems().first().map(|(_, line, p)| {
-        let what = match p {
-            RowProblem::NonNumeric { field, text } => {
-                format!("column '{}': '{text}' is not a number", header[*field])
-            }
-            RowProblem::Short { found, .. } | RowProblem::Long { found, .. } => {
-                format!("{found} fields, header has {}", header.len())
-            }
-        };
-        (*line, what)
-    });
-    let off = usize::from(time_idx.is_some());
-    for (r, &(lineno, ref a)) in rows.iter().enumerate() {
-        if let Some((line, what)) = first_problem.as_ref().filter(|(l, _)| *l < lineno) {
-            return Err(err(*line, what.clone()));
-        }
-        let v = &a[..columns.len()];
-        if let Some(k) = v.iter().position(|x| !x.is_finite()) {
-            return Err(err(
-                lineno,
-                format!("column '{}': value '{}' is not finite", header[columns[k]], v[k]),
-            ));
-        }
-        if time_idx.is_some() {
-            let tv = v[0] * layout.time_to_s;
-            if r == 0 {
-                t_first = tv;
-            } else {
-                let dt = tv - t_prev;
-                if dt <= 0.0 {
-                    return Err(err(
-                        lineno,
-                        format!("time {tv} s does not increase (previous {t_prev} s)"),
-                    ));
-                }
-                if r == 1 {
-                    dt_first = dt;
-                } else if ((dt - dt_first) / dt_first).abs() > layout.dt_tolerance {
-                    return Err(err(
-                        lineno,
-                        format!(
-                            "irregular time step {dt} s (first step {dt_first} s, tolerance {} %)",
-                            layout.dt_tolerance * 100.0
-                        ),
-                    ));
-                }
-            }
-            t_prev = tv;
-        }
-        for k in 0..6 {
-            cols[k].push(v[off + k] * scales[k]);
-        }
-        if temp_idx.is_some() {
-            temps.push(v[off + 6]);
-        }
-    }
-    if let Some((line, what)) = first_problem {
-        return Err(err(line, what));
-    }
     if n < 3 {
         return Err(err(
             last_line,
@@ -307,9 +323,9 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
             },
         ));
     }
-    let rate_hz = match (time_idx, layout.rate_hz) {
-        (Some(_), given) => {
-            let r = (n - 1) as f64 / (t_prev - t_first);
+    let rate_hz = match (&table.stamps, layout.rate_hz) {
+        (Some(stamps), given) => {
+            let r = (n - 1) as f64 / (stamps.prev - stamps.first);
             if let Some(g) = given
                 && ((r - g) / g).abs() > layout.dt_tolerance
             {
@@ -320,20 +336,84 @@ pub fn read_imu_csv(path: impl AsRef<Path>, layout: &CsvLayout) -> Result<ImuTab
             }
             r
         }
-        (None, Some(g)) => g,
-        (None, None) => {
-            return Err(AllanError::param(
-                "rate_hz",
-                "needed when the file has no time column",
-            ));
+        (None, given) => {
+            given.ok_or_else(|| AllanError::param("rate_hz", "needed when the file has no time column"))?
         }
     };
-    let [g0, g1, g2, a0, a1, a2] = cols;
+    let [g0, g1, g2, a0, a1, a2] = table.channels;
     Ok(ImuTable {
         rate_hz,
         gyro: [g0, g1, g2],
         accel: [a0, a1, a2],
-        temp_c: temp_idx.map(|_| temps),
+        temp_c: cols.temp.map(|_| table.temps),
+    })
+}
+
+/// A recording's rows in SI, and its time stamps' summary.
+struct Collected {
+    channels: [Vec<f64>; 6],
+    temps: Vec<f64>,
+    stamps: Option<Stamps>,
+}
+
+/// The rows in SI, after the first defect in file order is reported: a line that did not
+/// parse, a value that is not finite, or a time stamp out of step.
+fn collect(
+    rows: &MappedRows<(usize, [f64; 8])>,
+    cols: &Columns,
+    read: &[usize],
+    layout: &CsvLayout,
+    err: &impl Fn(usize, String) -> AllanError,
+) -> Result<Collected> {
+    let scales = [
+        layout.gyro_to_rad_s,
+        layout.gyro_to_rad_s,
+        layout.gyro_to_rad_s,
+        layout.accel_to_m_s2,
+        layout.accel_to_m_s2,
+        layout.accel_to_m_s2,
+    ];
+    let n = rows.rows();
+    let mut out: [Vec<f64>; 6] = std::array::from_fn(|_| Vec::with_capacity(n));
+    let mut temps = Vec::with_capacity(if cols.temp.is_some() { n } else { 0 });
+    let mut stamps = cols.time.map(|_| Stamps::default());
+    let first_problem = rows
+        .problems()
+        .first()
+        .map(|(_, line, p)| (*line, cols.problem(p)));
+    let off = usize::from(cols.time.is_some());
+    for &(lineno, ref a) in rows.iter() {
+        if let Some((line, what)) = first_problem.as_ref().filter(|(l, _)| *l < lineno) {
+            return Err(err(*line, what.clone()));
+        }
+        let v = &a[..read.len()];
+        if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+            return Err(err(
+                lineno,
+                format!(
+                    "column '{}': value '{}' is not finite",
+                    cols.header[read[k]], v[k]
+                ),
+            ));
+        }
+        if let Some(st) = stamps.as_mut() {
+            st.push(v[0] * layout.time_to_s, layout.dt_tolerance)
+                .map_err(|what| err(lineno, what))?;
+        }
+        for k in 0..6 {
+            out[k].push(v[off + k] * scales[k]);
+        }
+        if cols.temp.is_some() {
+            temps.push(v[off + 6]);
+        }
+    }
+    if let Some((line, what)) = first_problem {
+        return Err(err(line, what));
+    }
+    Ok(Collected {
+        channels: out,
+        temps,
+        stamps,
     })
 }
 
