@@ -369,8 +369,30 @@ pub(crate) fn check_imu_rows(
     dt_from_stamps: bool,
     ck: &mut Checker,
 ) -> Result<Vec<ImuRow>> {
-    // Non-finite values and bad intervals (compacting in place).
-    let mut rows = rows;
+    let rows = drop_bad_values(rows, increments, dt_from_stamps, ck)?;
+    let mut rows = time_order(rows, |r| r.t, |r| r.line, ck)?;
+    if rows.is_empty() {
+        return Err(ck.fatal(FindingKind::EmptyFile, None, "no valid IMU samples".to_string()));
+    }
+    if increments && dt_from_stamps {
+        intervals_from_stamps(&mut rows, ck)?;
+    }
+    let times: Vec<f64> = rows.iter().map(|r| r.t).collect();
+    let lines: Vec<usize> = rows.iter().map(|r| r.line).collect();
+    rate_notes(&times, &lines, ck, true);
+    check_units(&mut rows, increments, ck)?;
+    check_saturation(&rows, ck)?;
+    Ok(rows)
+}
+
+/// Drops rows with a value that is not finite, and increments whose interval is not
+/// positive (compacting in place).
+fn drop_bad_values(
+    mut rows: Vec<ImuRow>,
+    increments: bool,
+    dt_from_stamps: bool,
+    ck: &mut Checker,
+) -> Result<Vec<ImuRow>> {
     let mut w = 0;
     for i in 0..rows.len() {
         let r = rows[i];
@@ -416,28 +438,28 @@ pub(crate) fn check_imu_rows(
         w += 1;
     }
     rows.truncate(w);
-    let mut rows = time_order(rows, |r| r.t, |r| r.line, ck)?;
-    if rows.is_empty() {
-        return Err(ck.fatal(FindingKind::EmptyFile, None, "no valid IMU samples".to_string()));
-    }
-    if increments && dt_from_stamps {
-        if rows.len() < 2 {
-            return Err(ck.fatal(
-                FindingKind::EmptyFile,
-                None,
-                "increments without an interval column need two samples to know the interval".into(),
-            ));
-        }
-        for k in (1..rows.len()).rev() {
-            rows[k].dt = rows[k].t - rows[k - 1].t;
-        }
-        rows[0].dt = rows[1].dt;
-    }
-    let times: Vec<f64> = rows.iter().map(|r| r.t).collect();
-    let lines: Vec<usize> = rows.iter().map(|r| r.line).collect();
-    rate_notes(&times, &lines, ck, true);
+    Ok(rows)
+}
 
-    // Units: look at rates whatever the storage.
+/// Each increment's interval from its stamp and the one before (the first takes the second's).
+fn intervals_from_stamps(rows: &mut [ImuRow], ck: &mut Checker) -> Result<()> {
+    if rows.len() < 2 {
+        return Err(ck.fatal(
+            FindingKind::EmptyFile,
+            None,
+            "increments without an interval column need two samples to know the interval".into(),
+        ));
+    }
+    for k in (1..rows.len()).rev() {
+        rows[k].dt = rows[k].t - rows[k - 1].t;
+    }
+    rows[0].dt = rows[1].dt;
+    Ok(())
+}
+
+/// Accelerometer data in g and gyro data in degrees, told by their magnitudes (as rates,
+/// whatever the storage), rescaled.
+fn check_units(rows: &mut [ImuRow], increments: bool, ck: &mut Checker) -> Result<()> {
     let rate = |r: &ImuRow, v: [f64; 3]| -> f64 {
         let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
         if increments { n / r.dt } else { n }
@@ -481,12 +503,17 @@ pub(crate) fn check_imu_rows(
         }
     }
 
-    // Saturation: a long run of one value that is the channel's extreme.
+    Ok(())
+}
+
+/// Constant channels (a note) and saturation: a long run of one value that is the
+/// channel's extreme (a defect, kept).
+fn check_saturation(rows: &[ImuRow], ck: &mut Checker) -> Result<()> {
     if ck.cfg.saturation_run > 0 && rows.len() >= ck.cfg.saturation_run {
         const NAMES: [&str; 6] = ["gyro x", "gyro y", "gyro z", "acc x", "acc y", "acc z"];
         let ch = |r: &ImuRow| [r.g[0], r.g[1], r.g[2], r.a[0], r.a[1], r.a[2]];
         let (mut mn, mut mx) = ([f64::INFINITY; 6], [f64::NEG_INFINITY; 6]);
-        for r in &rows {
+        for r in rows {
             for (c, v) in ch(r).into_iter().enumerate() {
                 mn[c] = mn[c].min(v);
                 mx[c] = mx[c].max(v);
@@ -533,7 +560,7 @@ pub(crate) fn check_imu_rows(
             }
         }
     }
-    Ok(rows)
+    Ok(())
 }
 
 /// A row-level problem seen by a parser: an error under Strict, a dropped row under Repair.
