@@ -98,123 +98,124 @@ pub fn read_rtklib_pos(
             continue;
         }
         if let Some(h) = s.strip_prefix('%') {
-            let toks: Vec<&str> = h.split_whitespace().collect();
-            if toks
-                .iter()
-                .any(|t| t.starts_with("latitude") || t.starts_with("x-ecef") || t.starts_with("e-baseline"))
-            {
-                match toks[0] {
-                    "GPST" => {}
-                    other => {
-                        return Err(Error::parse(
-                            path,
-                            ln,
-                            format!(
-                                "time system {other}: only GPST solutions are read (UTC needs leap seconds; set RTKLIB's time format to GPST)"
-                            ),
-                        ));
-                    }
-                }
-                if !toks.contains(&"latitude(deg)") {
-                    return Err(Error::parse(
-                        path,
-                        ln,
-                        "positions must be latitude/longitude in degrees and height (RTKLIB solution format llh, degrees)",
-                    ));
-                }
-                names = toks[1..].iter().map(|s| s.to_string()).collect();
+            if let Some(cols) = header_columns(path, ln, h)? {
+                names = cols;
             }
             continue;
         }
         ck.report.rows_read += 1;
         f.clear();
         f.extend(s.split_whitespace());
-        if f.len() < 2 + names.len().min(8) {
-            let n = f.len();
-            bad_row(&mut ck, FindingKind::ShortRow, ln, || {
-                format!("{n} fields, at least {} expected", 2 + names.len().min(8))
-            })?;
-            continue;
+        match record(&f, &names) {
+            Ok(fix) => rows.push((ln, fix)),
+            Err((kind, what)) => bad_row(&mut ck, kind, ln, || what)?,
         }
-        let t = if f[0].contains('/') {
-            calendar(f[0], f[1])
-        } else {
-            match (parse_f64(f[0]), parse_f64(f[1])) {
-                (Some(w), Some(tow)) => Some(week_sow_to_gps(w, tow)),
-                _ => None,
-            }
-        };
-        let Some(t) = t else {
-            let (a, b) = (f[0], f[1]);
-            bad_row(&mut ck, FindingKind::NonNumeric, ln, || {
-                format!(
-                    "time {:?} is neither yyyy/mm/dd hh:mm:ss nor week tow",
-                    truncate(&format!("{a} {b}"))
-                )
-            })?;
-            continue;
-        };
-        // Position, Q, ns, standard deviations; then velocity and its deviations.
-        const KEY_IDX: [usize; 14] = [0, 1, 2, 3, 4, 5, 6, 7, 13, 14, 15, 16, 17, 18];
-        let mut vals = [0.0; 14];
-        let mut present = [false; 14];
-        let mut bad = None;
-        for (k, &i) in KEY_IDX.iter().enumerate() {
-            match field(&f, &names, DEFAULT_COLUMNS[i]) {
-                Ok(Some(v)) => (vals[k], present[k]) = (v, true),
-                Ok(None) => {}
-                Err(msg) => {
-                    bad = Some(msg);
-                    break;
-                }
-            }
-        }
-        if let Some(msg) = bad {
-            bad_row(&mut ck, FindingKind::NonNumeric, ln, || msg)?;
-            continue;
-        }
-        if !present[..8].iter().all(|p| *p) {
-            bad_row(&mut ck, FindingKind::ShortRow, ln, || {
-                "a position column is missing".into()
-            })?;
-            continue;
-        }
-        let q = vals[3];
-        let status = if q.fract() == 0.0 && q >= 0.0 {
-            GnssStatus::from_rtklib_q(q as u32)
-        } else {
-            None
-        };
-        let Some(status) = status else {
-            bad_row(&mut ck, FindingKind::NonNumeric, ln, || {
-                format!("Q {q} is not an RTKLIB quality flag 0..6")
-            })?;
-            continue;
-        };
-        let ns = vals[4];
-        if !(ns.fract() == 0.0 && (0.0..1000.0).contains(&ns)) {
-            bad_row(&mut ck, FindingKind::NonNumeric, ln, || {
-                format!("ns {ns} is not a satellite count")
-            })?;
-            continue;
-        }
-        let vel = present[8] && present[9] && present[10];
-        let std_vel =
-            (present[11] && present[12] && present[13]).then(|| Vector3::new(vals[11], vals[12], vals[13]));
-        rows.push((
-            ln,
-            GnssFix {
-                t,
-                lat: vals[0].to_radians(),
-                lon: vals[1].to_radians(),
-                h: vals[2],
-                std_ned: Vector3::new(vals[5], vals[6], vals[7]),
-                status,
-                num_sats: ns as u32,
-                vel_ned: vel.then(|| Vector3::new(vals[8], vals[9], -vals[10])),
-                std_vel: if vel { std_vel } else { None },
-            },
-        ));
     }
     check_fixes(rows, ck)
+}
+
+/// The column names of a `%` line that is the solution header (`None`: another comment);
+/// an error for a time system other than GPST or positions other than llh in degrees.
+fn header_columns(path: &Path, ln: usize, h: &str) -> Result<Option<Vec<String>>> {
+    let toks: Vec<&str> = h.split_whitespace().collect();
+    if !toks
+        .iter()
+        .any(|t| t.starts_with("latitude") || t.starts_with("x-ecef") || t.starts_with("e-baseline"))
+    {
+        return Ok(None);
+    }
+    match toks[0] {
+        "GPST" => {}
+        other => {
+            return Err(Error::parse(
+                path,
+                ln,
+                format!(
+                    "time system {other}: only GPST solutions are read (UTC needs leap seconds; set RTKLIB's time format to GPST)"
+                ),
+            ));
+        }
+    }
+    if !toks.contains(&"latitude(deg)") {
+        return Err(Error::parse(
+            path,
+            ln,
+            "positions must be latitude/longitude in degrees and height (RTKLIB solution format llh, degrees)",
+        ));
+    }
+    Ok(Some(toks[1..].iter().map(|s| s.to_string()).collect()))
+}
+
+/// One solution line's fix, or what is wrong with it.
+fn record(f: &[&str], names: &[String]) -> std::result::Result<GnssFix, (FindingKind, String)> {
+    if f.len() < 2 + names.len().min(8) {
+        return Err((
+            FindingKind::ShortRow,
+            format!("{} fields, at least {} expected", f.len(), 2 + names.len().min(8)),
+        ));
+    }
+    let t = if f[0].contains('/') {
+        calendar(f[0], f[1])
+    } else {
+        match (parse_f64(f[0]), parse_f64(f[1])) {
+            (Some(w), Some(tow)) => Some(week_sow_to_gps(w, tow)),
+            _ => None,
+        }
+    };
+    let Some(t) = t else {
+        return Err((
+            FindingKind::NonNumeric,
+            format!(
+                "time {:?} is neither yyyy/mm/dd hh:mm:ss nor week tow",
+                truncate(&format!("{} {}", f[0], f[1]))
+            ),
+        ));
+    };
+    // Position, Q, ns, standard deviations; then velocity and its deviations.
+    const KEY_IDX: [usize; 14] = [0, 1, 2, 3, 4, 5, 6, 7, 13, 14, 15, 16, 17, 18];
+    let mut vals = [0.0; 14];
+    let mut present = [false; 14];
+    for (k, &i) in KEY_IDX.iter().enumerate() {
+        match field(f, names, DEFAULT_COLUMNS[i]) {
+            Ok(Some(v)) => (vals[k], present[k]) = (v, true),
+            Ok(None) => {}
+            Err(msg) => return Err((FindingKind::NonNumeric, msg)),
+        }
+    }
+    if !present[..8].iter().all(|p| *p) {
+        return Err((FindingKind::ShortRow, "a position column is missing".into()));
+    }
+    let q = vals[3];
+    let status = if q.fract() == 0.0 && q >= 0.0 {
+        GnssStatus::from_rtklib_q(q as u32)
+    } else {
+        None
+    };
+    let Some(status) = status else {
+        return Err((
+            FindingKind::NonNumeric,
+            format!("Q {q} is not an RTKLIB quality flag 0..6"),
+        ));
+    };
+    let ns = vals[4];
+    if !(ns.fract() == 0.0 && (0.0..1000.0).contains(&ns)) {
+        return Err((
+            FindingKind::NonNumeric,
+            format!("ns {ns} is not a satellite count"),
+        ));
+    }
+    let vel = present[8] && present[9] && present[10];
+    let std_vel =
+        (present[11] && present[12] && present[13]).then(|| Vector3::new(vals[11], vals[12], vals[13]));
+    Ok(GnssFix {
+        t,
+        lat: vals[0].to_radians(),
+        lon: vals[1].to_radians(),
+        h: vals[2],
+        std_ned: Vector3::new(vals[5], vals[6], vals[7]),
+        status,
+        num_sats: ns as u32,
+        vel_ned: vel.then(|| Vector3::new(vals[8], vals[9], -vals[10])),
+        std_vel: if vel { std_vel } else { None },
+    })
 }
