@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use vimu_io::ImuRole;
 use vimu_nav::pipeline::{
-    ImuChoice, InitMode, RunSpec, Solver, VehicleOptions, eval_solutions, load_profile, load_truth,
-    scenario_from_sequence_as, write_outputs,
+    ImuChoice, InitMode, RunResult, RunSpec, Scenario, Solver, VehicleOptions, eval_solutions, load_profile,
+    load_truth, scenario_from_sequence_as, write_outputs,
 };
 use vimu_nav::recording::{HeadingOffsetSetting, RecordingConfig, scenario_from_files};
 use vimu_nav::{BiasMapping, EarthHandling, ImuStochastic, InputConfig, SolveMode, read_solution};
@@ -107,24 +107,19 @@ fn role(name: &str) -> Option<ImuRole> {
     })
 }
 
-pub fn run(a: Args) -> Result<()> {
-    if a.print_config {
-        print!("{}", vimu_nav::recording::SCHEMA);
-        return Ok(());
-    }
-    let (Some(imu), Some(out)) = (a.imu.clone(), a.out.clone()) else {
-        bail!("--imu and --out are required");
-    };
+/// The scenario of `--sequence` or of `--config` with its files, and the configuration's
+/// heading-offset setting.
+fn load_scenario(a: &Args, imu: &str) -> Result<(Scenario, HeadingOffsetSetting)> {
     let input = InputConfig {
         max_imu_gap_s: a.max_imu_gap,
         default_gnss_std_m: a.default_gnss_std,
     };
     let mut heading = HeadingOffsetSetting::default();
-    let mut scn = match (&a.sequence, &a.config) {
+    let scn = match (&a.sequence, &a.config) {
         (Some(dir), None) => {
-            let choice = match role(&imu) {
+            let choice = match role(imu) {
                 Some(r) => ImuChoice::Role(r),
-                None => ImuChoice::File(PathBuf::from(&imu)),
+                None => ImuChoice::File(PathBuf::from(imu)),
             };
             let told = match a.geometry.as_deref() {
                 None => None,
@@ -145,16 +140,12 @@ pub fn run(a: Args) -> Result<()> {
         }
         _ => bail!("give either --sequence DIR or --config FILE (with --imu FILE --gnss FILE)"),
     };
-    for r in &scn.repairs {
-        eprintln!("repaired: {r}");
-    }
-    let solver = match a.solver.as_str() {
-        "ins" => Solver::Ins,
-        "ekf" => Solver::Ekf,
-        "ekf-rts" | "rts" => Solver::EkfRts,
-        "smoother" | "gtsam" => Solver::Smoother,
-        s => bail!("--solver {s:?}: use ins, ekf, ekf-rts or smoother"),
-    };
+    Ok((scn, heading))
+}
+
+/// The filter's stochastic model: the profile `--error-model` names (with `--bias-model`),
+/// or the configuration's noise; and the name the manifest records.
+fn filter_model(a: &Args, scn: &Scenario) -> Result<(ImuStochastic, String)> {
     let model_name = a.error_model.clone().unwrap_or_else(|| {
         if scn.model.is_some() {
             "config".into()
@@ -186,6 +177,29 @@ pub fn run(a: Args) -> Result<()> {
         };
         ImuStochastic::from_profile_with(&load_profile(&model_name, &super::profiles_dir())?, mapping)
     };
+    Ok((model, model_name))
+}
+
+pub fn run(a: Args) -> Result<()> {
+    if a.print_config {
+        print!("{}", vimu_nav::recording::SCHEMA);
+        return Ok(());
+    }
+    let (Some(imu), Some(out)) = (a.imu.clone(), a.out.clone()) else {
+        bail!("--imu and --out are required");
+    };
+    let (mut scn, heading) = load_scenario(&a, &imu)?;
+    for r in &scn.repairs {
+        eprintln!("repaired: {r}");
+    }
+    let solver = match a.solver.as_str() {
+        "ins" => Solver::Ins,
+        "ekf" => Solver::Ekf,
+        "ekf-rts" | "rts" => Solver::EkfRts,
+        "smoother" | "gtsam" => Solver::Smoother,
+        s => bail!("--solver {s:?}: use ins, ekf, ekf-rts or smoother"),
+    };
+    let (model, model_name) = filter_model(&a, &scn)?;
     let heading_note = match heading {
         HeadingOffsetSetting::Given(d) => (d != 0.0).then(|| format!("given {d} deg")),
         HeadingOffsetSetting::Estimate => {
@@ -243,6 +257,13 @@ pub fn run(a: Args) -> Result<()> {
         ("version", env!("CARGO_PKG_VERSION").to_string()),
     ];
     write_outputs(&out, &scn, &r, &manifest)?;
+    print_summary(&r, &spec);
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+/// The console summary of a run.
+fn print_summary(r: &RunResult, spec: &RunSpec) {
     println!(
         "{} solution samples, {} GNSS updates, {:.1} s",
         r.solution.len(),
@@ -273,8 +294,6 @@ pub fn run(a: Args) -> Result<()> {
             e[e.len() - 1]
         );
     }
-    println!("wrote {}", out.display());
-    Ok(())
 }
 
 /// The first pass of `heading_offset_deg = "estimate"`: an EKF with the run's `model` from a

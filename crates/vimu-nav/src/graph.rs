@@ -322,52 +322,15 @@ impl PyGtsam {
     ) -> Result<GraphSolution, GraphError> {
         check(p)?;
         let guess: Option<Vec<f64>> = guess.map(|g| g.iter().flat_map(flat_state).collect());
-        let mut imu = Vec::new();
-        let mut imu_start = vec![0usize];
-        let mut gnss = Vec::with_capacity(7 * p.epochs.len());
-        // Per epoch: NHC [valid, w(3), l(3), σ_lat, σ_vert]; ZUPT [valid, σ]; odometer
-        // [valid, u, w(3), l(3), σ].
-        let (mut nhc, mut zupt, mut odo, mut zaru) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for e in &p.epochs {
-            let c = &e.vehicle;
-            let pr = |p: &PointRate| p.rate.iter().chain(p.point.iter()).copied().collect::<Vec<f64>>();
-            match &c.nhc {
-                Some((p, s)) => {
-                    nhc.push(1.0);
-                    nhc.extend(pr(p));
-                    nhc.extend(s);
-                }
-                None => nhc.extend([0.0; 9]),
-            }
-            zupt.extend(match c.zupt {
-                Some(s) => [1.0, s],
-                None => [0.0, 1.0],
-            });
-            zaru.extend(match c.zaru {
-                Some((b, s)) => [1.0, b.x, b.y, b.z, s],
-                None => [0.0, 0.0, 0.0, 0.0, 1.0],
-            });
-            match &c.odometer {
-                Some((p, u, s)) => {
-                    odo.extend([1.0, *u]);
-                    odo.extend(pr(p));
-                    odo.push(*s);
-                }
-                None => odo.extend([0.0; 9]),
-            }
-            for m in &e.imu {
-                imu.push(m.dt);
-                imu.extend(m.accel.iter().chain(m.gyro.iter()));
-            }
-            imu_start.push(imu.len() / 7);
-            match &e.gnss {
-                Some(g) => {
-                    gnss.push(1.0);
-                    gnss.extend(g.pos.iter().chain(g.sigma.iter()));
-                }
-                None => gnss.extend([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0]),
-            }
-        }
+        let Flattened {
+            imu,
+            imu_start,
+            gnss,
+            nhc,
+            zupt,
+            zaru,
+            odo,
+        } = Flattened::of(p);
         let init = flat_state(&p.initial);
         let pr = &p.prior;
         let init_sigma = vec![pr.pos, pr.vel, pr.att, pr.gyro_bias, pr.accel_bias];
@@ -416,26 +379,7 @@ impl PyGtsam {
         })
         .map_err(py_err)?;
 
-        if flat.len() != 16 * p.epochs.len() {
-            return Err(GraphError::Backend(format!(
-                "backend returned {} values for {} epochs",
-                flat.len(),
-                p.epochs.len()
-            )));
-        }
-        let states: Vec<GraphState> = p
-            .epochs
-            .iter()
-            .zip(flat.chunks_exact(16))
-            .map(|(e, c)| GraphState {
-                t: e.t,
-                pos: Vector3::new(c[0], c[1], c[2]),
-                vel: Vector3::new(c[3], c[4], c[5]),
-                att: UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(c[6], c[7], c[8], c[9])),
-                gyro_bias: Vector3::new(c[10], c[11], c[12]),
-                accel_bias: Vector3::new(c[13], c[14], c[15]),
-            })
-            .collect();
+        let states = states_from_backend(p, &flat)?;
         let covariances = covariances_from_backend(&cov, &states)?;
         Ok(GraphSolution {
             states,
@@ -444,6 +388,102 @@ impl PyGtsam {
             odometer_scale,
         })
     }
+}
+
+/// The problem's epochs as the flat arrays the Python backend takes.
+struct Flattened {
+    /// Per IMU sample [dt, accel(3), gyro(3)]; `imu_start[k]` is epoch k's first sample.
+    imu: Vec<f64>,
+    imu_start: Vec<usize>,
+    /// Per epoch [valid, pos(3), σ(3)].
+    gnss: Vec<f64>,
+    /// Per epoch: NHC [valid, w(3), l(3), σ_lat, σ_vert]; ZUPT [valid, σ]; ZARU [valid,
+    /// bias(3), σ]; odometer [valid, u, w(3), l(3), σ].
+    nhc: Vec<f64>,
+    zupt: Vec<f64>,
+    zaru: Vec<f64>,
+    odo: Vec<f64>,
+}
+
+impl Flattened {
+    fn of(p: &GraphProblem) -> Self {
+        let mut imu = Vec::new();
+        let mut imu_start = vec![0usize];
+        let mut gnss = Vec::with_capacity(7 * p.epochs.len());
+        let (mut nhc, mut zupt, mut odo, mut zaru) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for e in &p.epochs {
+            let c = &e.vehicle;
+            let pr = |p: &PointRate| p.rate.iter().chain(p.point.iter()).copied().collect::<Vec<f64>>();
+            match &c.nhc {
+                Some((p, s)) => {
+                    nhc.push(1.0);
+                    nhc.extend(pr(p));
+                    nhc.extend(s);
+                }
+                None => nhc.extend([0.0; 9]),
+            }
+            zupt.extend(match c.zupt {
+                Some(s) => [1.0, s],
+                None => [0.0, 1.0],
+            });
+            zaru.extend(match c.zaru {
+                Some((b, s)) => [1.0, b.x, b.y, b.z, s],
+                None => [0.0, 0.0, 0.0, 0.0, 1.0],
+            });
+            match &c.odometer {
+                Some((p, u, s)) => {
+                    odo.extend([1.0, *u]);
+                    odo.extend(pr(p));
+                    odo.push(*s);
+                }
+                None => odo.extend([0.0; 9]),
+            }
+            for m in &e.imu {
+                imu.push(m.dt);
+                imu.extend(m.accel.iter().chain(m.gyro.iter()));
+            }
+            imu_start.push(imu.len() / 7);
+            match &e.gnss {
+                Some(g) => {
+                    gnss.push(1.0);
+                    gnss.extend(g.pos.iter().chain(g.sigma.iter()));
+                }
+                None => gnss.extend([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0]),
+            }
+        }
+        Flattened {
+            imu,
+            imu_start,
+            gnss,
+            nhc,
+            zupt,
+            zaru,
+            odo,
+        }
+    }
+}
+
+/// The backend's 16 values per epoch (position, velocity, attitude quaternion, biases).
+fn states_from_backend(p: &GraphProblem, flat: &[f64]) -> Result<Vec<GraphState>, GraphError> {
+    if flat.len() != 16 * p.epochs.len() {
+        return Err(GraphError::Backend(format!(
+            "backend returned {} values for {} epochs",
+            flat.len(),
+            p.epochs.len()
+        )));
+    }
+    Ok(p.epochs
+        .iter()
+        .zip(flat.chunks_exact(16))
+        .map(|(e, c)| GraphState {
+            t: e.t,
+            pos: Vector3::new(c[0], c[1], c[2]),
+            vel: Vector3::new(c[3], c[4], c[5]),
+            att: UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(c[6], c[7], c[8], c[9])),
+            gyro_bias: Vector3::new(c[10], c[11], c[12]),
+            accel_bias: Vector3::new(c[13], c[14], c[15]),
+        })
+        .collect())
 }
 
 #[cfg(test)]
