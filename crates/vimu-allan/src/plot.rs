@@ -2,7 +2,7 @@
 
 use std::fmt::Write as _;
 
-use crate::analysis::Analysis;
+use crate::analysis::{Analysis, ChannelResult};
 use crate::fit::basis;
 use crate::units::{
     acc_rrw_to_m_s_h_sqrt_h, acc_to_ug, arw_to_deg_sqrt_h, rate_to_deg_h, rrw_to_deg_h_sqrt_h,
@@ -58,8 +58,17 @@ fn panel(s: &mut String, a: &Analysis, which: usize, x0: f64) {
         lx: decade_range(tmin, tmax),
         ly: decade_range(vmin, vmax),
     };
-    let (left, right, top, bottom) = (x0 + ML, x0 + W - MR, MT, H - MB);
     let clip = format!("clip{which}");
+    frame(s, &ax, which, &clip);
+    let _ = writeln!(s, r#"<g clip-path="url(#{clip})">"#);
+    curves(s, &ax, chans);
+    let _ = writeln!(s, "</g>");
+    legend(s, chans, which, x0 + ML, H - MB);
+}
+
+/// The panel's box, clip path, decade grid with labels, title and axis label.
+fn frame(s: &mut String, ax: &Axes, which: usize, clip: &str) {
+    let (left, right, top, bottom) = (ax.x0 + ML, ax.x0 + W - MR, MT, H - MB);
     let _ = writeln!(
         s,
         r#"<clipPath id="{clip}"><rect x="{left}" y="{top}" width="{}" height="{}"/></clipPath>"#,
@@ -105,7 +114,10 @@ fn panel(s: &mut String, a: &Analysis, which: usize, x0: f64) {
         (left + right) / 2.0,
         bottom + 34.0
     );
-    let _ = writeln!(s, r#"<g clip-path="url(#{clip})">"#);
+}
+
+/// Each channel's points with confidence bars, its fitted curve and each fitted term.
+fn curves(s: &mut String, ax: &Axes, chans: &[ChannelResult]) {
     for (i, c) in chans.iter().enumerate() {
         let col = COLORS[i];
         for p in &c.curve.points {
@@ -149,7 +161,10 @@ fn panel(s: &mut String, a: &Analysis, which: usize, x0: f64) {
             }
         }
     }
-    let _ = writeln!(s, "</g>");
+}
+
+/// One legend line per channel with its fitted N, B and K in people's units.
+fn legend(s: &mut String, chans: &[ChannelResult], which: usize, left: f64, bottom: f64) {
     for (i, c) in chans.iter().enumerate() {
         let v = c.fit.values();
         let text = if which == 0 {

@@ -371,6 +371,19 @@ impl Scenario {
     /// Every problem, joined; `Ok` when the scenario can be simulated.
     pub fn check(&self) -> Result<(), String> {
         let mut bad = Vec::new();
+        self.check_general(&mut bad);
+        self.check_route(&mut bad);
+        self.check_sensors(&mut bad);
+        self.check_gnss_and_extras(&mut bad);
+        if bad.is_empty() {
+            Ok(())
+        } else {
+            Err(bad.join("; "))
+        }
+    }
+
+    /// Name, origin, rates, duration, road class.
+    fn check_general(&self, bad: &mut Vec<String>) {
         let fin = |x: f64| x.is_finite();
         if self.name.trim().is_empty() {
             bad.push("name is empty".to_string());
@@ -401,6 +414,11 @@ impl Scenario {
         if !('A'..='E').contains(&self.road_class) {
             bad.push(format!("road_class {:?} must be one of A..E", self.road_class));
         }
+    }
+
+    /// The route's segments.
+    fn check_route(&self, bad: &mut Vec<String>) {
+        let fin = |x: f64| x.is_finite();
         if self.route.is_empty() {
             bad.push("route has no segments".into());
         }
@@ -421,7 +439,7 @@ impl Scenario {
                     if !(fin(length_m) && length_m > 0.0) {
                         bad.push(format!("route segment {n}: length_m {length_m} must be > 0"));
                     }
-                    check_speed_grade(n, speed_kmh, grade_pct, &mut bad);
+                    check_speed_grade(n, speed_kmh, grade_pct, bad);
                 }
                 Segment::Turn {
                     angle_deg,
@@ -441,10 +459,15 @@ impl Scenario {
                             "route segment {n}: radius_m {radius_m} must be >= {rmin}"
                         ));
                     }
-                    check_speed_grade(n, speed_kmh, grade_pct, &mut bad);
+                    check_speed_grade(n, speed_kmh, grade_pct, bad);
                 }
             }
         }
+    }
+
+    /// The IMU pair: roles, lever arms, offsets, mounts.
+    fn check_sensors(&self, bad: &mut Vec<String>) {
+        let fin = |x: f64| x.is_finite();
         let count = |r: SensorRole| self.sensor.iter().filter(|s| s.role == r).count();
         if count(SensorRole::Lowcost) != 1 || count(SensorRole::Reference) != 1 {
             bad.push("sensor: exactly one lowcost and one reference sensor are needed".into());
@@ -496,6 +519,11 @@ impl Scenario {
                 }
             }
         }
+    }
+
+    /// GNSS, LiDAR, odometer, structures, flight and engine.
+    fn check_gnss_and_extras(&self, bad: &mut Vec<String>) {
+        let fin = |x: f64| x.is_finite();
         let g = &self.gnss;
         if !(fin(g.rate_hz) && g.rate_hz > 0.0 && g.rate_hz <= 20.0)
             || ((1000.0 / g.rate_hz) - (1000.0 / g.rate_hz).round()).abs() > 1e-9
@@ -557,11 +585,6 @@ impl Scenario {
                 .any(|x| !fin(*x) || *x <= 0.0)
         {
             bad.push("engine: idle_rpm, rpm_per_mps and shift_mps must be positive".into());
-        }
-        if bad.is_empty() {
-            Ok(())
-        } else {
-            Err(bad.join("; "))
         }
     }
 
