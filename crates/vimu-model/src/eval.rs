@@ -339,6 +339,45 @@ pub fn eval_imu(
         ),
     )?;
     // The 1 s means of both errors over time: where a filter's drift comes from.
+    put(
+        "errors_1s.csv",
+        errors_1s_csv(&times, &raw, &virt, &reference, per_second),
+    )?;
+    // Fig. 3: a short window.
+    let dt = data::median_dt(&times);
+    let ws = window_start.unwrap_or((times[times.len() - 1] - times[0]) / 2.0);
+    put(
+        "window.svg",
+        svg_panels(
+            &format!("{}: raw, virtual and reference IMU", pair.name),
+            &window_panels(&times, [&raw, &virt, &reference], dt, ws, window_length),
+            "s",
+        ),
+    )?;
+    // Allan deviation of each axis.
+    put(
+        "allan.svg",
+        svg_panels(
+            &format!("{}: overlapping Allan deviation", pair.name),
+            &allan_panels([&raw, &virt, &reference], 1.0 / dt),
+            "tau s",
+        ),
+    )?;
+    Ok(EvalReport {
+        table: t,
+        samples: times.len(),
+        files,
+    })
+}
+
+/// `errors_1s.csv`: per second, the mean of raw − reference and of virtual − reference.
+fn errors_1s_csv(
+    times: &[f64],
+    raw: &[[f64; 6]],
+    virt: &[[f64; 6]],
+    reference: &[[f64; 6]],
+    per_second: usize,
+) -> String {
     let mut csv = String::from("t_s");
     for who in ["raw", "virtual"] {
         for a in AXES {
@@ -349,7 +388,7 @@ pub fn eval_imu(
     for b in 0..times.len() / per_second {
         let k = b * per_second;
         let _ = write!(csv, "{:.3}", times[k] - times[0]);
-        for x in [&raw, &virt] {
+        for x in [raw, virt] {
             for c in 0..6 {
                 let m = (k..k + per_second)
                     .map(|j| x[j][c] - reference[j][c])
@@ -360,16 +399,17 @@ pub fn eval_imu(
         }
         csv.push('\n');
     }
-    put("errors_1s.csv", csv)?;
-    // Fig. 3: a short window.
-    let dt = data::median_dt(&times);
-    let ws = window_start.unwrap_or((times[times.len() - 1] - times[0]) / 2.0);
-    let wl = window_length;
+    csv
+}
+
+/// The six panels of Fig. 3: raw, virtual and reference over `wl` s from `ws` s.
+fn window_panels(times: &[f64], rows: [&[[f64; 6]]; 3], dt: f64, ws: f64, wl: f64) -> Vec<Panel<'static>> {
+    let [raw, virt, reference] = rows;
     let k0 = ((ws / dt).max(0.0) as usize).min(times.len() - 1);
     let k1 = (k0 + (wl / dt).ceil().max(2.0) as usize).min(times.len());
     let tx: Vec<f64> = times[k0..k1].iter().map(|t| t - times[0]).collect();
     let col = |rows: &[[f64; 6]], c: usize| rows[k0..k1].iter().map(|r| r[c]).collect::<Vec<_>>();
-    let panels: Vec<Panel> = (0..6)
+    (0..6)
         .map(|c| Panel {
             title: format!("{} ({})", AXES[c], if c < 3 { "rad/s" } else { "m/s²" }),
             log: false,
@@ -378,41 +418,36 @@ pub fn eval_imu(
                     name: "raw",
                     color: "#d62728",
                     x: tx.clone(),
-                    y: col(&raw, c),
+                    y: col(raw, c),
                 },
                 Line {
                     name: "virtual",
                     color: "#e6a817",
                     x: tx.clone(),
-                    y: col(&virt, c),
+                    y: col(virt, c),
                 },
                 Line {
                     name: "reference",
                     color: "#2ca02c",
                     x: tx.clone(),
-                    y: col(&reference, c),
+                    y: col(reference, c),
                 },
             ],
         })
-        .collect();
-    put(
-        "window.svg",
-        svg_panels(
-            &format!("{}: raw, virtual and reference IMU", pair.name),
-            &panels,
-            "s",
-        ),
-    )?;
-    // Allan deviation of each axis.
-    let rate = 1.0 / dt;
+        .collect()
+}
+
+/// The Allan deviation of each axis for raw, virtual and reference.
+fn allan_panels(rows: [&[[f64; 6]]; 3], rate: f64) -> Vec<Panel<'static>> {
+    let [raw, virt, reference] = rows;
     let opts = AllanOptions::default();
     let mut panels = Vec::new();
     for c in 0..6 {
         let mut lines = Vec::new();
         for (name, color, rows) in [
-            ("raw", "#d62728", &raw),
-            ("virtual", "#e6a817", &virt),
-            ("reference", "#2ca02c", &reference),
+            ("raw", "#d62728", raw),
+            ("virtual", "#e6a817", virt),
+            ("reference", "#2ca02c", reference),
         ] {
             let y: Vec<f64> = rows.iter().map(|r| r[c]).collect();
             if let Ok(curve) = allan_deviation(&y, rate, &opts) {
@@ -430,19 +465,7 @@ pub fn eval_imu(
             lines,
         });
     }
-    put(
-        "allan.svg",
-        svg_panels(
-            &format!("{}: overlapping Allan deviation", pair.name),
-            &panels,
-            "tau s",
-        ),
-    )?;
-    Ok(EvalReport {
-        table: t,
-        samples: times.len(),
-        files,
-    })
+    panels
 }
 
 #[cfg(test)]
