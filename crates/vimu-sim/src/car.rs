@@ -158,20 +158,55 @@ impl Car {
 
     /// Sets controls, road planes and engine forces from the state MuJoCo last computed.
     fn control(&mut self, t: f64) {
-        let d = &self.rig.data;
         let dt = self.rig.dt;
+        let st = self.observe();
+        self.s = self.route.project(st.ne, self.s);
+        let s = self.s;
+        let (hold, engine_on) = self.stops(t, s, st.v);
+        let stops = self.route.stops();
+        let next_stop_s = stops.get(self.next_stop).map(|st| st.s);
+        let v_ref = if hold {
+            0.0
+        } else {
+            self.route.planned_speed(s, next_stop_s)
+        };
+        self.v_cmd += (v_ref - self.v_cmd).clamp(-1.5 * A_DEC * dt, A_ACC * dt);
+        if hold {
+            self.v_cmd = 0.0;
+        }
+
+        let delta = self.steering(&st, s);
+        let torque = self.wheel_torques(&st, s, hold, dt);
+        self.engine_on = engine_on;
+        let frc = self.engine_vibration(&st, engine_on, dt);
+        let planes = self.road_planes(&st, s, dt);
+        self.apply(planes, frc, delta, torque);
+    }
+
+    /// What the controllers read of MuJoCo's last state.
+    fn observe(&self) -> Observed {
+        let d = &self.rig.data;
         let xp = d.xpos()[self.chassis];
         let xm = d.xmat()[self.chassis];
         // Chassis forward axis in world (column 0 of the body-to-world matrix).
         let fwd = Vector3::new(xm[0], xm[3], xm[6]);
-        let psi = (-fwd.y).atan2(fwd.x);
         let qv = d.qvel();
-        let v = qv[0] * fwd.x + qv[1] * fwd.y + qv[2] * fwd.z;
-        let ne = [xp[0], -xp[1]];
-        self.s = self.route.project(ne, self.s);
-        let s = self.s;
+        Observed {
+            xp,
+            fwd,
+            up: Vector3::new(xm[2], xm[5], xm[8]),
+            psi: (-fwd.y).atan2(fwd.x),
+            v: qv[0] * fwd.x + qv[1] * fwd.y + qv[2] * fwd.z,
+            ne: [xp[0], -xp[1]],
+            com: d.xipos()[self.chassis],
+            wheel_pos: std::array::from_fn(|i| d.xpos()[self.wheel_body[i]]),
+            wheel_angle: std::array::from_fn(|i| d.qpos()[self.spin_qpos[i]]),
+            wheel_rate: std::array::from_fn(|i| d.qvel()[self.spin_dof[i]]),
+        }
+    }
 
-        // Stops: arrive, hold, release.
+    /// Stops: arrive, hold, release. Returns (hold the car, engine running).
+    fn stops(&mut self, t: f64, s: f64, v: f64) -> (bool, bool) {
         let stops = self.route.stops();
         let mut hold = t < 0.0;
         let mut engine_on = t >= 0.0;
@@ -195,30 +230,25 @@ impl Car {
         if t >= 0.0 && s >= self.route.length() - 3.0 && v.abs() < 0.3 && self.next_stop >= stops.len() {
             hold = true; // end of the route: wait with the engine idling
         }
-        let next_stop_s = stops.get(self.next_stop).map(|st| st.s);
-        let v_ref = if hold {
-            0.0
-        } else {
-            self.route.planned_speed(s, next_stop_s)
-        };
-        self.v_cmd += (v_ref - self.v_cmd).clamp(-1.5 * A_DEC * dt, A_ACC * dt);
-        if hold {
-            self.v_cmd = 0.0;
-        }
+        (hold, engine_on)
+    }
 
-        // Pure pursuit from the rear axle.
+    /// Pure pursuit from the rear axle: the steering angle.
+    fn steering(&self, st: &Observed, s: f64) -> f64 {
+        let (ne, psi, v) = (st.ne, st.psi, st.v);
         let rear = [ne[0] + REAR_AXLE_X * psi.cos(), ne[1] + REAR_AXLE_X * psi.sin()];
         let ld = 4.0 + 0.6 * v.abs();
         let (goal, _) = self.route.point(s + REAR_AXLE_X + ld);
         let (dn, de) = (goal[0] - rear[0], goal[1] - rear[1]);
         let alpha = de.atan2(dn) - psi;
         let dist = (dn * dn + de * de).sqrt().max(1.0);
-        let delta = (2.0 * WHEELBASE * alpha.sin() / dist).atan().clamp(-0.6, 0.6);
+        (2.0 * WHEELBASE * alpha.sin() / dist).atan().clamp(-0.6, 0.6)
+    }
 
-        // Speed control.
+    /// Speed control: drive and brake torques per wheel, or the parking brake.
+    fn wheel_torques(&mut self, st: &Observed, s: f64, hold: bool, dt: f64) -> [f64; 4] {
+        let (v, wheel_angle, wheel_rate) = (st.v, st.wheel_angle, st.wheel_rate);
         let (_, grade) = self.route.elevation(s);
-        let wheel_angle: [f64; 4] = std::array::from_fn(|i| d.qpos()[self.spin_qpos[i]]);
-        let wheel_rate: [f64; 4] = std::array::from_fn(|i| d.qvel()[self.spin_dof[i]]);
         let mut torque = [0.0; 4];
         let parked = hold || (self.v_cmd < 0.05 && v.abs() < 0.5);
         if parked {
@@ -247,9 +277,12 @@ impl Car {
                 self.throttle = 0.0;
             }
         }
-        self.engine_on = engine_on;
+        torque
+    }
 
-        // Engine vibration on the chassis (world-frame force and torque at the body's COM).
+    /// Engine vibration on the chassis (world-frame force and torque at the body's COM).
+    fn engine_vibration(&mut self, st: &Observed, engine_on: bool, dt: f64) -> [f64; 6] {
+        let (xp, fwd, v) = (st.xp, st.fwd, st.v);
         let wob: f64 = StandardNormal.sample(&mut self.rng);
         let phi = (-dt / 1.0f64).exp();
         self.rpm_wobble = phi * self.rpm_wobble + 0.015 * (1.0 - phi * phi).sqrt() * wob;
@@ -260,22 +293,27 @@ impl Car {
                 % (2.0 * std::f64::consts::PI);
             let amp = (rpm / 3000.0).powi(2) * (0.3 + 0.7 * self.throttle);
             let (sn, cs) = self.phase.sin_cos();
-            let up = Vector3::new(xm[2], xm[5], xm[8]);
+            let up = st.up;
             let fz = self.engine.force_n * amp * sn;
             let tx = self.engine.torque_nm * amp * cs;
             // The engine sits 1.5 m ahead of the reference point: the force there also
             // pitches the body.
-            let com = d.xipos()[self.chassis];
+            let com = st.com;
             let at = Vector3::new(xp[0], xp[1], xp[2]) + fwd * 1.5 - Vector3::new(com[0], com[1], com[2]);
             let force = up * fz;
             let tq = fwd * tx + at.cross(&force);
             frc = [force.x, force.y, force.z, tq.x, tq.y, tq.z];
         }
 
-        // Road planes under each wheel.
+        frc
+    }
+
+    /// Road planes under each wheel: the route's elevation and grade plus the road profile.
+    fn road_planes(&mut self, st: &Observed, s: f64, dt: f64) -> [([f64; 3], [f64; 4]); 4] {
+        let (xp, fwd, v) = (st.xp, st.fwd, st.v);
         let mut planes = [([0.0; 3], [1.0, 0.0, 0.0, 0.0]); 4];
         for (i, plane) in planes.iter_mut().enumerate() {
-            let wp = d.xpos()[self.wheel_body[i]];
+            let wp = st.wheel_pos[i];
             let along = (wp[0] - xp[0]) * fwd.x + (wp[1] - xp[1]) * fwd.y;
             let sw = s + along + v * dt;
             let (zr, gr) = self.route.elevation(sw);
@@ -296,6 +334,11 @@ impl Car {
             *plane = ([wp[0], wp[1], zr + zq], [q.w, q.i, q.j, q.k]);
         }
 
+        planes
+    }
+
+    /// Writes the road planes, the engine forces and the controls into MuJoCo.
+    fn apply(&mut self, planes: [([f64; 3], [f64; 4]); 4], frc: [f64; 6], delta: f64, torque: [f64; 4]) {
         let data = &mut self.rig.data;
         for (i, (p, q)) in planes.iter().enumerate() {
             data.mocap_pos_mut()[self.road_mocap[i]] = *p;
@@ -310,6 +353,20 @@ impl Car {
             ctrl[self.torque_act[i]] = torque[i];
         }
     }
+}
+
+/// MuJoCo's state as the controllers read it.
+struct Observed {
+    xp: [f64; 3],
+    fwd: Vector3<f64>,
+    up: Vector3<f64>,
+    psi: f64,
+    v: f64,
+    ne: [f64; 2],
+    com: [f64; 3],
+    wheel_pos: [[f64; 3]; 4],
+    wheel_angle: [f64; 4],
+    wheel_rate: [f64; 4],
 }
 
 impl Platform for Car {
