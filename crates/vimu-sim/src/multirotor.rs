@@ -122,20 +122,45 @@ impl Multirotor {
 
     fn control(&mut self, t: f64) {
         let dt = self.rig.dt;
+        let st = self.observe();
+        let motors_on = self.phase_logic(t, st.height, st.v, dt);
+        let target = self.carrot(dt);
+        self.attitude_control(&st, &target, motors_on);
+        let (force, torque) = self.rotor_imbalance(&st, motors_on, dt);
+        let data = &mut self.rig.data;
+        data.xfrc_applied_mut()[self.chassis] = [force.x, force.y, force.z, torque.x, torque.y, torque.z];
+        let ctrl = data.ctrl_mut();
+        for i in 0..4 {
+            ctrl[self.rotors[i]] = self.thrust[i];
+        }
+    }
+
+    /// What the controllers read of MuJoCo's last state, in NED and FRD.
+    fn observe(&self) -> Observed {
         let f = flip();
         let d = &self.rig.data;
         let xp = d.xpos()[self.chassis];
         let r_mj = Matrix3::from_row_slice(&d.xmat()[self.chassis]);
         let p = f * Vector3::new(xp[0], xp[1], xp[2]); // NED
         let qv = d.qvel();
-        let v = f * Vector3::new(qv[0], qv[1], qv[2]);
-        // Free-joint angular velocity is in the body frame.
-        let w_frd = f * Vector3::new(qv[3], qv[4], qv[5]);
-        let c_bn = f * r_mj * f; // FRD to NED
-        let height = -p.z;
-        let stops = self.route.stops();
+        let com = d.xipos()[self.chassis];
+        Observed {
+            origin: Vector3::new(xp[0], xp[1], xp[2]),
+            com: Vector3::new(com[0], com[1], com[2]),
+            r_mj,
+            p,
+            v: f * Vector3::new(qv[0], qv[1], qv[2]),
+            // Free-joint angular velocity is in the body frame.
+            w_frd: f * Vector3::new(qv[3], qv[4], qv[5]),
+            c_bn: f * r_mj * f, // FRD to NED
+            height: -p.z,
+        }
+    }
 
-        // Phase logic.
+    /// The flight phase (parked, climb, fly, hover, descend) and its height reference;
+    /// returns whether the motors run.
+    fn phase_logic(&mut self, t: f64, height: f64, v: Vector3<f64>, dt: f64) -> bool {
+        let stops = self.route.stops();
         let flying_height = self.flight.height_m + self.route.elevation(self.s_ref).0;
         let mut motors_on = true;
         match self.phase {
@@ -190,7 +215,13 @@ impl Multirotor {
                 }
             };
         }
-        // Carrot along the route.
+        motors_on
+    }
+
+    /// The carrot along the route: reference position, velocity, feed-forward acceleration
+    /// and heading.
+    fn carrot(&mut self, dt: f64) -> Target {
+        let stops = self.route.stops();
         if self.phase == Phase::Fly {
             let next = stops.get(self.next_stop).map(|s| s.s);
             let plan = self.route.planned_speed(self.s_ref, next);
@@ -207,7 +238,25 @@ impl Multirotor {
         let a_ff = Vector3::new(-psi.sin(), psi.cos(), 0.0)
             * (self.route.curvature(self.s_ref) * self.v_ref.powi(2));
 
-        // Position loop: desired acceleration, then the specific force the rotors must make.
+        Target {
+            p_ref,
+            v_ref,
+            a_ff,
+            psi,
+        }
+    }
+
+    /// Position loop (desired acceleration, the specific force the rotors must make, tilt
+    /// under 30°) and attitude loop: the four rotor thrusts.
+    fn attitude_control(&mut self, st: &Observed, target: &Target, motors_on: bool) {
+        let f = flip();
+        let (p, v, w_frd, c_bn) = (st.p, st.v, st.w_frd, st.c_bn);
+        let Target {
+            p_ref,
+            v_ref,
+            a_ff,
+            psi,
+        } = *target;
         let e_p = (p_ref - p).map(|x| x.clamp(-8.0, 8.0));
         let a_des = e_p.component_mul(&Vector3::new(1.2, 1.2, 2.0)) + (v_ref - v) * 2.2 + a_ff;
         let g = Vector3::new(0.0, 0.0, 9.81);
@@ -238,13 +287,13 @@ impl Multirotor {
         for i in 0..4 {
             self.thrust[i] = if motors_on { u[i].clamp(0.0, 20.0) } else { 0.0 };
         }
+    }
 
-        // Rotor imbalance at each rotor's speed.
+    /// Rotor imbalance at each rotor's speed: world-frame force and torque at the COM.
+    fn rotor_imbalance(&mut self, st: &Observed, motors_on: bool, dt: f64) -> (Vector3<f64>, Vector3<f64>) {
+        let (r_mj, com, origin) = (st.r_mj, st.com, st.origin);
         let mut force = Vector3::zeros();
         let mut torque = Vector3::zeros();
-        let com = d.xipos()[self.chassis];
-        let com = Vector3::new(com[0], com[1], com[2]);
-        let origin = Vector3::new(xp[0], xp[1], xp[2]);
         for i in 0..4 {
             if !motors_on {
                 continue;
@@ -262,13 +311,29 @@ impl Multirotor {
             force += fw;
             torque += at.cross(&fw);
         }
-        let data = &mut self.rig.data;
-        data.xfrc_applied_mut()[self.chassis] = [force.x, force.y, force.z, torque.x, torque.y, torque.z];
-        let ctrl = data.ctrl_mut();
-        for i in 0..4 {
-            ctrl[self.rotors[i]] = self.thrust[i];
-        }
+        (force, torque)
     }
+}
+
+/// MuJoCo's state as the controllers read it.
+struct Observed {
+    origin: Vector3<f64>,
+    com: Vector3<f64>,
+    r_mj: Matrix3<f64>,
+    p: Vector3<f64>,
+    v: Vector3<f64>,
+    w_frd: Vector3<f64>,
+    c_bn: Matrix3<f64>,
+    height: f64,
+}
+
+/// Where the controller wants the multirotor.
+#[derive(Clone, Copy)]
+struct Target {
+    p_ref: Vector3<f64>,
+    v_ref: Vector3<f64>,
+    a_ff: Vector3<f64>,
+    psi: f64,
 }
 
 impl Platform for Multirotor {
