@@ -302,6 +302,39 @@ pub fn simulate_sequence(
             "duration {duration} s must be at least 1 s"
         )));
     }
+    let (mut platform, route, model_file) = build_platform(sc, ctx)?;
+    std::fs::create_dir_all(out).map_err(|source| SimError::File {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let mut w = Writers::create(sc, ctx, out, &mut *platform, &model_file)?;
+    let plan = Plan::new(sc, duration);
+    let mut run = Run::new(&route);
+    for i in 0..plan.total_steps {
+        let mut rec: StepRecord = platform.step()?;
+        rec.t = plan.t_of(i);
+        if let Some(l) = w.lidar.as_mut()
+            && rec.t <= duration + 1e-9
+        {
+            l.scan(platform.data_mut(), rec.t)?;
+        }
+        run.buffer(&rec);
+        if i >= plan.settle_steps && rec.t <= duration + 1e-9 {
+            run.sense(i - plan.settle_steps, &rec, &plan, &mut w, sc)?;
+        }
+        if run.chunk_due(i, &plan) {
+            run.flush(&plan, &mut w, progress)?;
+            if run.done_out >= plan.n_out {
+                break;
+            }
+        }
+    }
+    finish(sc, out, &plan, w, run)
+}
+
+/// The MJCF model completed with the scenario's sensors and structures, the route, and the
+/// vehicle that drives or flies it.
+fn build_platform(sc: &Scenario, ctx: &SimContext) -> Result<(Box<dyn Platform>, Route, PathBuf), SimError> {
     let model_file = sc.model_path(&ctx.base, &ctx.scenarios_root);
     let template = std::fs::read_to_string(&model_file).map_err(|e| SimError::Model {
         file: model_file.clone(),
@@ -322,8 +355,7 @@ pub fn simulate_sequence(
     })?;
     let heading0 = sc.origin.heading_deg.to_radians();
     let route = Route::new(&sc.route, heading0);
-    let scene_spans = route.scene_spans();
-    let mut platform: Box<dyn Platform> = match sc.platform {
+    let platform: Box<dyn Platform> = match sc.platform {
         PlatformKind::Car => Box::new(Car::new(
             &xml,
             &model_file,
@@ -347,76 +379,142 @@ pub fn simulate_sequence(
             derive_seed(sc.seed, STREAM_ENGINE),
         )?),
     };
+    Ok((platform, route, model_file))
+}
 
-    std::fs::create_dir_all(out).map_err(|source| SimError::File {
-        path: out.to_path_buf(),
-        source,
-    })?;
-    let rate = sc.rate_hz;
-    let dt_out = 1.0 / rate;
-    let steps_per_out = (PHYSICS_HZ as f64 / rate).round() as usize;
-    let mut imu_out = ImuOutputs::create(sc, ctx, out)?;
-    let mut gnss_w = GnssWriter::create(out.join(GNSS_FILE), sc.gnss.velocity)?;
-    let mut receiver = Receiver::new(
-        sc.gnss.rate_hz,
-        derive_seed(sc.seed, STREAM_GNSS),
-        sc.gnss.scenes.clone(),
-    );
-    let origin = Geodetic::from_degrees(sc.origin.lat_deg, sc.origin.lon_deg, sc.origin.h_m);
-    let frame = Curvilinear::new(origin);
-    let mut lidar = match &sc.lidar {
-        Some(spec) => {
-            vimu_io::lidar::write_planes(out.join(PLANES_FILE), &crate::scene::planes(&sc.structure).0)?;
-            Some(crate::lidar::LidarSim::new(
-                spec.clone(),
-                platform.data_mut().model(),
-                &sc.structure,
-                derive_seed(sc.seed, STREAM_LIDAR),
-                vimu_io::lidar::LidarWriter::create(out.join(LIDAR_FILE))?,
-                &model_file,
-            )?)
-        }
-        None => None,
-    };
-    let mut odometer = sc
-        .odometer
-        .map(|o| {
-            crate::odometer::OdometerSim::new(
-                o,
-                derive_seed(sc.seed, STREAM_ODOMETER),
-                &out.join(ODOMETER_FILE),
-            )
+/// Every sensor's writer, and the simulated receivers behind GNSS, LiDAR and the odometer.
+struct Writers {
+    imu: ImuOutputs,
+    gnss: GnssWriter,
+    receiver: Receiver,
+    frame: Curvilinear,
+    lidar: Option<crate::lidar::LidarSim>,
+    odometer: Option<crate::odometer::OdometerSim>,
+}
+
+impl Writers {
+    fn create(
+        sc: &Scenario,
+        ctx: &SimContext,
+        out: &Path,
+        platform: &mut dyn Platform,
+        model_file: &Path,
+    ) -> Result<Self, SimError> {
+        let imu = ImuOutputs::create(sc, ctx, out)?;
+        let gnss = GnssWriter::create(out.join(GNSS_FILE), sc.gnss.velocity)?;
+        let receiver = Receiver::new(
+            sc.gnss.rate_hz,
+            derive_seed(sc.seed, STREAM_GNSS),
+            sc.gnss.scenes.clone(),
+        );
+        let origin = Geodetic::from_degrees(sc.origin.lat_deg, sc.origin.lon_deg, sc.origin.h_m);
+        let lidar = match &sc.lidar {
+            Some(spec) => {
+                vimu_io::lidar::write_planes(out.join(PLANES_FILE), &crate::scene::planes(&sc.structure).0)?;
+                Some(crate::lidar::LidarSim::new(
+                    spec.clone(),
+                    platform.data_mut().model(),
+                    &sc.structure,
+                    derive_seed(sc.seed, STREAM_LIDAR),
+                    vimu_io::lidar::LidarWriter::create(out.join(LIDAR_FILE))?,
+                    model_file,
+                )?)
+            }
+            None => None,
+        };
+        let odometer = sc
+            .odometer
+            .map(|o| {
+                crate::odometer::OdometerSim::new(
+                    o,
+                    derive_seed(sc.seed, STREAM_ODOMETER),
+                    &out.join(ODOMETER_FILE),
+                )
+            })
+            .transpose()?;
+        Ok(Writers {
+            imu,
+            gnss,
+            receiver,
+            frame: Curvilinear::new(origin),
+            lidar,
+            odometer,
         })
-        .transpose()?;
-    let steps_per_odometer = sc
-        .odometer
-        .map_or(1, |o| ((PHYSICS_HZ as f64 / o.rate_hz).round() as usize).max(1));
+    }
+}
 
-    let settle_steps = (SETTLE_S * PHYSICS_HZ as f64).round() as usize;
-    let n_out = (duration * rate).round() as usize;
-    let total_steps = settle_steps + n_out * steps_per_out + OVERLAP_STEPS + 1;
-    let steps_per_gnss = (PHYSICS_HZ as f64 / sc.gnss.rate_hz).round() as usize;
-    let chunk_out = (CHUNK_S * rate).round() as usize;
+/// The run's step counts: settling, output intervals, sensor and chunk periods.
+struct Plan {
+    duration: f64,
+    dt_out: f64,
+    steps_per_out: usize,
+    steps_per_odometer: usize,
+    steps_per_gnss: usize,
+    settle_steps: usize,
+    n_out: usize,
+    total_steps: usize,
+    chunk_out: usize,
+}
 
-    let mut buf: [VecDeque<LocalPoseSample>; 2] = [VecDeque::new(), VecDeque::new()];
-    // The engine (heat load of the IMUs' self-heating) per physics step, beside buf[0].
-    let mut engine: VecDeque<bool> = VecDeque::new();
-    let mut done_out = 0usize; // output intervals written (k = 1..=done_out)
-    let mut gnss_fixes = 0usize;
-    let mut scene_times: Vec<(f64, f64, Scene)> = Vec::new();
-    let mut span_idx = 0usize;
-    let t_of = |i: usize| i as f64 / PHYSICS_HZ as f64 - SETTLE_S;
-
-    for i in 0..total_steps {
-        let mut rec: StepRecord = platform.step()?;
-        rec.t = t_of(i);
-        if let Some(l) = lidar.as_mut()
-            && rec.t <= duration + 1e-9
-        {
-            l.scan(platform.data_mut(), rec.t)?;
+impl Plan {
+    fn new(sc: &Scenario, duration: f64) -> Self {
+        let rate = sc.rate_hz;
+        let steps_per_out = (PHYSICS_HZ as f64 / rate).round() as usize;
+        let settle_steps = (SETTLE_S * PHYSICS_HZ as f64).round() as usize;
+        let n_out = (duration * rate).round() as usize;
+        Plan {
+            duration,
+            dt_out: 1.0 / rate,
+            steps_per_out,
+            steps_per_odometer: sc
+                .odometer
+                .map_or(1, |o| ((PHYSICS_HZ as f64 / o.rate_hz).round() as usize).max(1)),
+            steps_per_gnss: (PHYSICS_HZ as f64 / sc.gnss.rate_hz).round() as usize,
+            settle_steps,
+            n_out,
+            total_steps: settle_steps + n_out * steps_per_out + OVERLAP_STEPS + 1,
+            chunk_out: (CHUNK_S * rate).round() as usize,
         }
-        engine.push_back(rec.engine_on);
-        for (k, b) in buf.iter_mut().enumerate() {
+    }
+
+    /// The time of physics step `i` (negative while the vehicle settles).
+    fn t_of(&self, i: usize) -> f64 {
+        i as f64 / PHYSICS_HZ as f64 - SETTLE_S
+    }
+}
+
+/// What the loop carries between physics steps: the IMU sites' poses since the last chunk,
+/// the engine state beside them, and the scenes met.
+struct Run<'a> {
+    route: &'a Route,
+    scene_spans: Vec<(f64, f64, Scene)>,
+    buf: [VecDeque<LocalPoseSample>; 2],
+    // The engine (heat load of the IMUs' self-heating) per physics step, beside buf[0].
+    engine: VecDeque<bool>,
+    /// Output intervals written (k = 1..=done_out).
+    done_out: usize,
+    gnss_fixes: usize,
+    scene_times: Vec<(f64, f64, Scene)>,
+    span_idx: usize,
+}
+
+impl<'a> Run<'a> {
+    fn new(route: &'a Route) -> Self {
+        Run {
+            route,
+            scene_spans: route.scene_spans(),
+            buf: [VecDeque::new(), VecDeque::new()],
+            engine: VecDeque::new(),
+            done_out: 0,
+            gnss_fixes: 0,
+            scene_times: Vec::new(),
+            span_idx: 0,
+        }
+    }
+
+    fn buffer(&mut self, rec: &StepRecord) {
+        self.engine.push_back(rec.engine_on);
+        for (k, b) in self.buf.iter_mut().enumerate() {
             b.push_back(LocalPoseSample {
                 t: rec.t,
                 ned: rec.imu[k].ned,
@@ -424,90 +522,113 @@ pub fn simulate_sequence(
                 rate_nb_body: Some(rec.imu[k].rate),
             });
         }
-        if i >= settle_steps && rec.t <= duration + 1e-9 {
-            // Scene spans in time, from the antenna's progress along the route.
-            while span_idx + 1 < scene_spans.len() && rec.antenna_s >= scene_spans[span_idx].1 {
-                span_idx += 1;
-            }
-            let sc_now = if rec.antenna_s < 0.0 {
-                scene_spans[0].2
-            } else {
-                scene_spans[span_idx].2
-            };
-            match scene_times.last_mut() {
-                Some(last) if last.2 == sc_now => last.1 = rec.t,
-                _ => scene_times.push((rec.t, rec.t, sc_now)),
-            }
-            if let (Some(o), Some(v)) = (odometer.as_mut(), rec.wheel_speed)
-                && (i - settle_steps).is_multiple_of(steps_per_odometer)
-            {
-                o.sample(rec.t, v)?;
-            }
-            if (i - settle_steps).is_multiple_of(steps_per_gnss) {
-                let scene = route.scene(rec.antenna_s);
-                if let Some(fix) = receiver.epoch(
-                    rec.t,
-                    scene,
-                    rec.antenna_ned,
-                    rec.antenna_vel_ned,
-                    &frame,
-                    sc.gnss.velocity,
-                ) {
-                    gnss_w.push(&fix)?;
-                    gnss_fixes += 1;
-                }
-            }
-        }
-        // Output chunk ready once the physics is OVERLAP_STEPS past its last interval.
-        let last_k = ((done_out + chunk_out).min(n_out)) as f64;
-        let need_step = settle_steps + (last_k as usize) * steps_per_out + OVERLAP_STEPS;
-        if i == need_step || (i + 1 == total_steps && done_out < n_out) {
-            let k_end = last_k as usize;
-            let splines: Vec<SplineTrajectory> = buf
-                .iter_mut()
-                .map(|b| SplineTrajectory::from_local(frame, b.make_contiguous()))
-                .collect::<Result<_, _>>()?;
-            if done_out == 0 {
-                imu_out.truth.push(&truth_sample(&splines[1], 0.0)?)?;
-            }
-            for k in done_out + 1..=k_end {
-                let (t0, t1) = ((k - 1) as f64 * dt_out, k as f64 * dt_out);
-                let t_first = buf[0].front().map_or(t1, |s| s.t);
-                let step = ((t1 - t_first) * PHYSICS_HZ as f64).round() as usize;
-                let load = f64::from(u8::from(engine.get(step).copied().unwrap_or(false)));
-                imu_out.interval(&splines, t0, t1, load)?;
-            }
-            done_out = k_end;
-            progress(done_out as f64 * dt_out);
-            // Keep only the overlap before the next chunk's first interval.
-            let keep_from =
-                t_of(settle_steps + done_out * steps_per_out) - OVERLAP_STEPS as f64 / PHYSICS_HZ as f64;
-            while buf[0].front().is_some_and(|s| s.t < keep_from - 1e-9) {
-                buf[0].pop_front();
-                engine.pop_front();
-            }
-            while buf[1].front().is_some_and(|s| s.t < keep_from - 1e-9) {
-                buf[1].pop_front();
-            }
-            if done_out >= n_out {
-                break;
-            }
-        }
     }
 
+    /// The scene at the antenna, the odometer and the GNSS receiver, at physics step `j`
+    /// after settling.
+    fn sense(
+        &mut self,
+        j: usize,
+        rec: &StepRecord,
+        plan: &Plan,
+        w: &mut Writers,
+        sc: &Scenario,
+    ) -> Result<(), SimError> {
+        // Scene spans in time, from the antenna's progress along the route.
+        let spans = &self.scene_spans;
+        while self.span_idx + 1 < spans.len() && rec.antenna_s >= spans[self.span_idx].1 {
+            self.span_idx += 1;
+        }
+        let sc_now = if rec.antenna_s < 0.0 {
+            spans[0].2
+        } else {
+            spans[self.span_idx].2
+        };
+        match self.scene_times.last_mut() {
+            Some(last) if last.2 == sc_now => last.1 = rec.t,
+            _ => self.scene_times.push((rec.t, rec.t, sc_now)),
+        }
+        if let (Some(o), Some(v)) = (w.odometer.as_mut(), rec.wheel_speed)
+            && j.is_multiple_of(plan.steps_per_odometer)
+        {
+            o.sample(rec.t, v)?;
+        }
+        if j.is_multiple_of(plan.steps_per_gnss) {
+            let scene = self.route.scene(rec.antenna_s);
+            if let Some(fix) = w.receiver.epoch(
+                rec.t,
+                scene,
+                rec.antenna_ned,
+                rec.antenna_vel_ned,
+                &w.frame,
+                sc.gnss.velocity,
+            ) {
+                w.gnss.push(&fix)?;
+                self.gnss_fixes += 1;
+            }
+        }
+        Ok(())
+    }
+
+    /// The next output chunk is ready once the physics is OVERLAP_STEPS past its last
+    /// interval (or the physics has ended).
+    fn chunk_due(&self, i: usize, plan: &Plan) -> bool {
+        let last_k = (self.done_out + plan.chunk_out).min(plan.n_out);
+        let need_step = plan.settle_steps + last_k * plan.steps_per_out + OVERLAP_STEPS;
+        i == need_step || (i + 1 == plan.total_steps && self.done_out < plan.n_out)
+    }
+
+    /// Splines through the buffered poses, the chunk's exact IMU intervals written, and the
+    /// buffers cut to the overlap the next chunk needs.
+    fn flush(&mut self, plan: &Plan, w: &mut Writers, progress: &mut dyn FnMut(f64)) -> Result<(), SimError> {
+        let k_end = (self.done_out + plan.chunk_out).min(plan.n_out);
+        let splines: Vec<SplineTrajectory> = self
+            .buf
+            .iter_mut()
+            .map(|b| SplineTrajectory::from_local(w.frame, b.make_contiguous()))
+            .collect::<Result<_, _>>()?;
+        if self.done_out == 0 {
+            w.imu.truth.push(&truth_sample(&splines[1], 0.0)?)?;
+        }
+        for k in self.done_out + 1..=k_end {
+            let (t0, t1) = ((k - 1) as f64 * plan.dt_out, k as f64 * plan.dt_out);
+            let t_first = self.buf[0].front().map_or(t1, |s| s.t);
+            let step = ((t1 - t_first) * PHYSICS_HZ as f64).round() as usize;
+            let load = f64::from(u8::from(self.engine.get(step).copied().unwrap_or(false)));
+            w.imu.interval(&splines, t0, t1, load)?;
+        }
+        self.done_out = k_end;
+        progress(self.done_out as f64 * plan.dt_out);
+        // Keep only the overlap before the next chunk's first interval.
+        let keep_from = plan.t_of(plan.settle_steps + self.done_out * plan.steps_per_out)
+            - OVERLAP_STEPS as f64 / PHYSICS_HZ as f64;
+        while self.buf[0].front().is_some_and(|s| s.t < keep_from - 1e-9) {
+            self.buf[0].pop_front();
+            self.engine.pop_front();
+        }
+        while self.buf[1].front().is_some_and(|s| s.t < keep_from - 1e-9) {
+            self.buf[1].pop_front();
+        }
+        Ok(())
+    }
+}
+
+/// The scenario as run, every writer finished, and `meta.toml` last.
+fn finish(sc: &Scenario, out: &Path, plan: &Plan, w: Writers, run: Run) -> Result<SequenceSummary, SimError> {
+    let duration = plan.duration;
     // With the duration actually simulated, so that this file alone remakes the folder.
     let resolved = Scenario {
         duration_s: Some(duration),
         ..sc.clone()
     };
     write_atomic(&out.join(SCENARIO_FILE), resolved.to_toml().as_bytes())?;
-    let names = imu_out.finish()?;
-    gnss_w.finish()?;
-    if let Some(l) = lidar {
+    let names = w.imu.finish()?;
+    w.gnss.finish()?;
+    if let Some(l) = w.lidar {
         l.finish()?;
     }
-    let mut meta = build_meta(sc, &names, &scene_times, duration);
-    if let Some(o) = odometer {
+    let mut meta = build_meta(sc, &names, &run.scene_times, duration);
+    if let Some(o) = w.odometer {
         meta.odometer = Some(vimu_io::OdometerEntry {
             file: ODOMETER_FILE.into(),
             lever_arm_m: crate::car::REAR_AXLE_FRD,
@@ -522,9 +643,9 @@ pub fn simulate_sequence(
     Sequence::write_meta(out, &meta)?;
     Ok(SequenceSummary {
         dir: out.to_path_buf(),
-        imu_samples: n_out,
-        gnss_fixes,
-        scene_times,
+        imu_samples: plan.n_out,
+        gnss_fixes: run.gnss_fixes,
+        scene_times: run.scene_times,
         duration_s: duration,
     })
 }
