@@ -402,7 +402,105 @@ pub fn train(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
 fn train_run(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<TrainSummary> {
     let started = Instant::now();
     let out = &opts.out;
-    let mut ck = if opts.resume {
+    let mut ck = start_checkpoint(cfg, data, opts)?;
+    if ck.config.data.geometry != data.geometry {
+        return Err(ModelError::Data(format!(
+            "the run's [data] geometry is {:?} but the data were loaded as {:?} (load them with TrainData::load_as)",
+            ck.config.data.geometry, data.geometry
+        )));
+    }
+    let cfg = ck.config.clone();
+    tch::set_num_threads(cfg.train.threads);
+    if cfg.method == Method::Lowpass {
+        ck.lowpass_widths = Some(crate::lowpass::fit_widths(&data.train));
+        ck.state.epoch = cfg.train.epochs;
+        ck.write(out, None, None, None)?;
+        return Ok(TrainSummary {
+            checkpoint: ck,
+            windows: 0,
+            seconds: started.elapsed().as_secs_f64(),
+        });
+    }
+    let device = opts.device;
+    let (nets, params, opt) = build_nets(&cfg, &ck, opts)?;
+    ck.parameters = parameter_count(&nets.vs);
+    let ctx = loss_context(&cfg, &ck, device)?;
+    let (ws, val) = window_sets(&cfg, &ck, data, device)?;
+    let n = ws.len();
+    let per_epoch = if cfg.train.max_windows_per_epoch > 0 {
+        n.min(cfg.train.max_windows_per_epoch)
+    } else {
+        n
+    };
+    let batches = per_epoch.div_ceil(cfg.train.batch) as u64;
+    let mut rng = ck.state.rng.restore()?;
+    let last = opts
+        .stop_after_epoch
+        .unwrap_or(cfg.train.epochs)
+        .min(cfg.train.epochs);
+    let bar = crate::progress_bar(
+        opts.progress,
+        batches * (last.saturating_sub(ck.state.epoch)) as u64,
+        "{elapsed_precise} [{bar:30}] {pos}/{len} {msg}",
+    );
+    let mut tr = Trainer {
+        cfg: &cfg,
+        nets,
+        params,
+        opt,
+        ctx,
+        ws,
+        total_steps: batches * cfg.train.epochs as u64,
+    };
+    let mut windows_done = 0usize;
+    for epoch in ck.state.epoch + 1..=last {
+        let t0 = Instant::now();
+        let physics = epoch > cfg.loss.warmup_epochs
+            && (cfg.loss.lambda_smooth > 0.0 || cfg.loss.lambda_integral > 0.0);
+        // Fisher-Yates from the run's generator: the order is part of the saved state.
+        let mut order: Vec<i64> = (0..n as i64).collect();
+        for i in (1..n).rev() {
+            let j = rng.random_range(0..=i);
+            order.swap(i, j);
+        }
+        order.truncate(per_epoch);
+        let sums = tr.epoch(epoch, last, &order, physics, &mut rng, &mut ck, &bar)?;
+        windows_done += sums.windows;
+        let pe = per_epoch as f64;
+        let secs = t0.elapsed().as_secs_f64();
+        let val_loss = val.as_ref().map(|v| validate(&cfg, &tr.nets.ema, &tr.ctx, v));
+        ck.state.rng = RngState::of(cfg.train.seed, &rng);
+        ck.state.epoch = epoch;
+        ck.state.history.push(EpochRecord {
+            epoch,
+            loss: sums.total / pe,
+            simple: sums.simple / pe,
+            smooth: sums.smooth / pe,
+            integral: sums.integral / pe,
+            lowfreq: sums.lowfreq / pe,
+            val: val_loss,
+            lr: sums.lr,
+            seconds: secs,
+            windows_per_s: pe / secs.max(1e-9),
+        });
+        ck.write(out, Some(&tr.nets.vs), Some(&tr.nets.ema_vs), Some(&tr.opt))?;
+        if let Some(v) = val_loss {
+            bar.println(format!("epoch {epoch}: train {:.4} val {v:.4}", sums.total / pe));
+        }
+    }
+    bar.finish_and_clear();
+    Ok(TrainSummary {
+        checkpoint: ck,
+        windows: windows_done,
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// The checkpoint a run starts from: the saved one (`resume`), or a fresh one, with the
+/// statistics, schedule and network of an initial run (`init`) where there is one.
+fn start_checkpoint(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Checkpoint> {
+    let out = &opts.out;
+    Ok(if opts.resume {
         Checkpoint::read(out)?
     } else {
         let mut ck = prepare(cfg, data)?;
@@ -429,27 +527,17 @@ fn train_run(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
             ck.config.data.geometry = ic.config.data.geometry;
         }
         ck
-    };
-    if ck.config.data.geometry != data.geometry {
-        return Err(ModelError::Data(format!(
-            "the run's [data] geometry is {:?} but the data were loaded as {:?} (load them with TrainData::load_as)",
-            ck.config.data.geometry, data.geometry
-        )));
-    }
-    let cfg = ck.config.clone();
-    tch::set_num_threads(cfg.train.threads);
-    if cfg.method == Method::Lowpass {
-        ck.lowpass_widths = Some(crate::lowpass::fit_widths(&data.train));
-        ck.state.epoch = cfg.train.epochs;
-        ck.write(out, None, None, None)?;
-        return Ok(TrainSummary {
-            checkpoint: ck,
-            windows: 0,
-            seconds: started.elapsed().as_secs_f64(),
-        });
-    }
-    let device = opts.device;
-    let mut nets = Nets::new(&cfg, device)?;
+    })
+}
+
+/// The network, its EMA copy and the optimizer: fresh, resumed, or from an initial run.
+fn build_nets(
+    cfg: &Config,
+    ck: &Checkpoint,
+    opts: &TrainOptions,
+) -> Result<(Nets, std::collections::BTreeMap<String, Tensor>, AdamW)> {
+    let (out, device) = (&opts.out, opts.device);
+    let mut nets = Nets::new(cfg, device)?;
     let params = optim::trainable(&nets.vs);
     let mut opt = AdamW::new(&params, cfg.train.weight_decay);
     if opts.resume {
@@ -469,7 +557,12 @@ fn train_run(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
         checkpoint::load_vars(&mut nets.vs, &init.join(checkpoint::EMA))?;
         nets.ema_vs.copy(&nets.vs)?;
     }
-    ck.parameters = parameter_count(&nets.vs);
+    Ok((nets, params, opt))
+}
+
+/// The tensors every batch's loss needs: ᾱ per step and axis, the normalization, the b₀
+/// scales and the physics-loss divisors.
+fn loss_context(cfg: &Config, ck: &Checkpoint, device: Device) -> Result<LossCtx> {
     let schedule = Schedule::from_params(&ck.schedule)?;
     let ab: Vec<f32> = schedule
         .alpha_bar()
@@ -491,7 +584,7 @@ fn train_run(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
         .to_device(device);
         ResidualCtx { mean, std, b0_scale }
     });
-    let ctx = LossCtx {
+    Ok(LossCtx {
         ab: Tensor::from_slice(&ab)
             .view([schedule.steps() as i64, 6])
             .to_device(device),
@@ -505,7 +598,17 @@ fn train_run(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
             [1.0, 1.0]
         },
         dt: ck.dt,
-    };
+    })
+}
+
+/// The training windows (every `stride` samples) and the validation windows (one per
+/// window length), on the device.
+fn window_sets(
+    cfg: &Config,
+    ck: &Checkpoint,
+    data: &TrainData,
+    device: Device,
+) -> Result<(WindowSet, Option<WindowSet>)> {
     let window = cfg.data.window;
     let rn = ck.residual_norm.as_ref();
     let ws = WindowSet::build(&data.train, &ck.norm, rn, window, cfg.data.stride)?;
@@ -522,46 +625,59 @@ fn train_run(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
             target: v.target.to_device(device),
         })
     };
-    let n = ws.len();
-    let per_epoch = if cfg.train.max_windows_per_epoch > 0 {
-        n.min(cfg.train.max_windows_per_epoch)
-    } else {
-        n
-    };
-    let batches = per_epoch.div_ceil(cfg.train.batch) as u64;
-    let total_steps = batches * cfg.train.epochs as u64;
-    let mut rng = ck.state.rng.restore()?;
-    let last = opts
-        .stop_after_epoch
-        .unwrap_or(cfg.train.epochs)
-        .min(cfg.train.epochs);
-    let bar = crate::progress_bar(
-        opts.progress,
-        batches * (last.saturating_sub(ck.state.epoch)) as u64,
-        "{elapsed_precise} [{bar:30}] {pos}/{len} {msg}",
-    );
-    let mut windows_done = 0usize;
-    for epoch in ck.state.epoch + 1..=last {
-        let t0 = Instant::now();
-        let physics = epoch > cfg.loss.warmup_epochs
-            && (cfg.loss.lambda_smooth > 0.0 || cfg.loss.lambda_integral > 0.0);
-        // Fisher-Yates from the run's generator: the order is part of the saved state.
-        let mut order: Vec<i64> = (0..n as i64).collect();
-        for i in (1..n).rev() {
-            let j = rng.random_range(0..=i);
-            order.swap(i, j);
-        }
-        order.truncate(per_epoch);
+    Ok((ws, val))
+}
+
+/// The sums of one epoch's losses (weighted by batch size), its last learning rate and the
+/// windows it saw.
+struct EpochSums {
+    total: f64,
+    simple: f64,
+    smooth: f64,
+    integral: f64,
+    lowfreq: f64,
+    lr: f64,
+    windows: usize,
+}
+
+/// What the optimizer steps work on.
+struct Trainer<'a> {
+    cfg: &'a Config,
+    nets: Nets,
+    params: std::collections::BTreeMap<String, Tensor>,
+    opt: AdamW,
+    ctx: LossCtx,
+    ws: WindowSet,
+    total_steps: u64,
+}
+
+impl Trainer<'_> {
+    /// One epoch over the windows in `order`, a batch a step.
+    #[allow(clippy::too_many_arguments)]
+    fn epoch(
+        &mut self,
+        epoch: usize,
+        last: usize,
+        order: &[i64],
+        physics: bool,
+        rng: &mut ChaCha8Rng,
+        ck: &mut Checkpoint,
+        bar: &indicatif::ProgressBar,
+    ) -> Result<EpochSums> {
+        let (cfg, nets, params, ctx, ws) = (self.cfg, &self.nets, &self.params, &self.ctx, &self.ws);
+        let device = ws.cond.device();
         let (mut s_tot, mut s_simple, mut s_smooth, mut s_int, mut s_lf) = (0.0, 0.0, 0.0, 0.0, 0.0);
         let mut lr = 0.0;
+        let mut windows_done = 0usize;
+        let total_steps = self.total_steps;
         for chunk in order.chunks(cfg.train.batch) {
             let idx = Tensor::from_slice(chunk).to_device(device);
             let c = ws.cond.index_select(0, &idx);
             let x = ws.target.index_select(0, &idx);
-            let l = batch_loss(&cfg, &nets.net, &ctx, &c, &x, &mut rng, physics, true);
-            AdamW::zero_grad(&params);
+            let l = batch_loss(cfg, &nets.net, ctx, &c, &x, rng, physics, true);
+            AdamW::zero_grad(params);
             l.total.backward();
-            AdamW::clip_grad_norm(&params, cfg.train.grad_clip);
+            AdamW::clip_grad_norm(params, cfg.train.grad_clip);
             lr = optim::lr_at(
                 ck.state.step,
                 total_steps,
@@ -569,7 +685,7 @@ fn train_run(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
                 cfg.train.warmup_steps as u64,
                 cfg.train.lr_min_frac,
             );
-            opt.step(&params, lr);
+            self.opt.step(params, lr);
             optim::ema_update(&nets.ema_vs, &nets.vs, cfg.train.ema_decay, ck.state.step);
             ck.state.step += 1;
             let tot = l.total.double_value(&[]);
@@ -592,34 +708,16 @@ fn train_run(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
                 l.simple, l.smooth, l.integral
             ));
         }
-        let pe = per_epoch as f64;
-        let secs = t0.elapsed().as_secs_f64();
-        let val_loss = val.as_ref().map(|v| validate(&cfg, &nets.ema, &ctx, v));
-        ck.state.rng = RngState::of(cfg.train.seed, &rng);
-        ck.state.epoch = epoch;
-        ck.state.history.push(EpochRecord {
-            epoch,
-            loss: s_tot / pe,
-            simple: s_simple / pe,
-            smooth: s_smooth / pe,
-            integral: s_int / pe,
-            lowfreq: s_lf / pe,
-            val: val_loss,
+        Ok(EpochSums {
+            total: s_tot,
+            simple: s_simple,
+            smooth: s_smooth,
+            integral: s_int,
+            lowfreq: s_lf,
             lr,
-            seconds: secs,
-            windows_per_s: pe / secs.max(1e-9),
-        });
-        ck.write(out, Some(&nets.vs), Some(&nets.ema_vs), Some(&opt))?;
-        if let Some(v) = val_loss {
-            bar.println(format!("epoch {epoch}: train {:.4} val {v:.4}", s_tot / pe));
-        }
+            windows: windows_done,
+        })
     }
-    bar.finish_and_clear();
-    Ok(TrainSummary {
-        checkpoint: ck,
-        windows: windows_done,
-        seconds: started.elapsed().as_secs_f64(),
-    })
 }
 
 #[cfg(test)]
