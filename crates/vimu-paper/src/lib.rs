@@ -4,6 +4,7 @@
 
 pub mod config;
 pub mod figures;
+pub mod gather;
 pub mod manifest;
 pub mod paper_numbers;
 pub mod report;
