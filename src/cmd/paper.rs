@@ -268,24 +268,7 @@ fn git_commit() -> String {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let mut cfg = match &a.config {
-        Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            PaperConfig::from_toml(&text, &p.display().to_string())?
-        }
-        None if a.full => PaperConfig::full(),
-        None => PaperConfig::quick(),
-    };
-    if let Some(seed) = a.seed {
-        cfg.seed = seed;
-    }
-    if let Some(d) = &a.finetune {
-        let epochs = cfg.finetune.as_ref().map_or(10, |f| f.epochs);
-        cfg.finetune = Some(vimu_paper::config::FinetuneConfig {
-            data: d.clone(),
-            epochs,
-        });
-    }
+    let cfg = load_config(&a)?;
     if a.print_config {
         print!("{}", cfg.to_toml());
         return Ok(());
@@ -296,99 +279,13 @@ pub fn run(a: Args) -> Result<()> {
     }
     let run = a.out.as_path();
     std::fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
-    let seed = cfg.seed;
-    let seed_sim = seed;
-    let seed_train = seed.wrapping_add(1);
-    let seed_generate = seed.wrapping_add(2);
-    let mut seeds = toml::Table::new();
-    for (k, v) in [
-        ("simulate", seed_sim),
-        ("train", seed_train),
-        ("generate", seed_generate),
-    ] {
-        seeds.insert(k.into(), toml::Value::Integer(v as i64));
-    }
-    let versions = versions();
-    let config_value = toml::Value::try_from(&cfg).context("configuration")?;
-    let command = std::env::args().collect::<Vec<_>>().join(" ");
-    let mut st = Stages {
-        manifest: Manifest::new(&run.join("manifest.toml"), command, versions, config_value, seeds),
-        run,
-        resume: a.resume,
-    };
-    write_atomic(&run.join("config.toml"), cfg.to_toml().as_bytes())?;
+    let seeds = Seeds::of(cfg.seed);
+    let mut st = start(run, &cfg, &seeds, a.resume)?;
     let model_cfg = run.join("model.toml");
     write_atomic(&model_cfg, toml::to_string_pretty(&cfg.model)?.as_bytes())?;
-
     let data = run.join("data");
-    let scale = cfg.data.scale.to_string();
-    let test_scale = cfg.data.test_scale().to_string();
-    let variants = cfg.data.variants.to_string();
-    let seed_sim = seed_sim.to_string();
-    let thermal = cfg.data.thermal_scale.map(|f| f.to_string());
-    st.stage("simulate", || {
-        let mut argv = vec![
-            "simulate",
-            "--suite",
-            &cfg.data.suite,
-            "--scale",
-            &scale,
-            "--test-scale",
-            &test_scale,
-            "--variants",
-            &variants,
-            "--seed",
-            &seed_sim,
-            "--out",
-            s(&data),
-        ];
-        if let Some(f) = &thermal {
-            argv.extend(["--thermal-scale", f.as_str()]);
-        }
-        vimu(&argv)
-    })?;
-
-    let pretrained = run.join("model");
-    let seed_train = seed_train.to_string();
-    st.stage("train", || {
-        vimu(&[
-            "train",
-            "--data",
-            s(&data),
-            "--config",
-            s(&model_cfg),
-            "--out",
-            s(&pretrained),
-            "--seed",
-            &seed_train,
-        ])
-    })?;
-    let model = match &cfg.finetune {
-        None => pretrained.clone(),
-        Some(f) => {
-            let tuned = run.join("model-finetuned");
-            let epochs = f.epochs.to_string();
-            st.stage("finetune", || {
-                vimu(&[
-                    "train",
-                    "--data",
-                    s(&f.data),
-                    "--config",
-                    s(&model_cfg),
-                    "--init",
-                    s(&pretrained),
-                    "--out",
-                    s(&tuned),
-                    "--epochs",
-                    &epochs,
-                    "--seed",
-                    &seed_train,
-                ])
-            })?;
-            tuned
-        }
-    };
-
+    simulate_stage(&mut st, &cfg, &data, seeds.simulate)?;
+    let model = train_stages(&mut st, &cfg, &data, &model_cfg, seeds.train)?;
     let tests = vimu_io::sequence::list_sequences(data.join("test"))?;
     let test = tests
         .first()
@@ -407,40 +304,11 @@ pub fn run(a: Args) -> Result<()> {
         &test,
         &virtual_imu,
         &cfg.generate,
-        seed_generate,
+        seeds.generate,
         &eval_imu,
     )?;
 
-    let nav_dir = run.join("nav");
-    let mut nav_runs = Vec::new();
-    for solver in &cfg.nav.solvers {
-        for (imu, model_kind) in self::nav_runs(cfg.nav.uncalibrated_lowcost) {
-            let key = format!("{imu}/{solver}/{model_kind}");
-            let out = nav_dir.join(key.replace('/', "__"));
-            let (imu_arg, told) = match imu {
-                "virtual" => (s(&virtual_imu).to_string(), virtual_geometry(geometry)),
-                UNCALIBRATED => ("lowcost".to_string(), Some("reference")),
-                _ => (imu.to_string(), None),
-            };
-            st.stage(&format!("nav {key}"), || {
-                nav(
-                    &test,
-                    &NavRun {
-                        imu: &imu_arg,
-                        geometry: told,
-                        solver,
-                        error_model: model_kind,
-                        smoother_mode: &cfg.nav.smoother_mode,
-                        constraints: &cfg.nav.constraints,
-                        bias_model: cfg.nav.bias_model.as_deref(),
-                    },
-                    &out,
-                )
-            })?;
-            nav_runs.push((key, out));
-        }
-    }
-
+    let nav_runs = nav_stages(&mut st, &cfg, &test, &virtual_imu, geometry)?;
     // The report is always rebuilt: it is cheap, and a resumed run must show what is on disk.
     st.resume = false;
     st.stage("report", || {
@@ -458,4 +326,198 @@ pub fn run(a: Args) -> Result<()> {
     println!("{}", std::fs::read_to_string(run.join("table4.md"))?);
     println!("Report: {}", run.join("report.md").display());
     Ok(())
+}
+
+/// The configuration: `--config`, or the full or quick preset; with `--seed` and
+/// `--finetune` applied.
+fn load_config(a: &Args) -> Result<PaperConfig> {
+    let mut cfg = match &a.config {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            PaperConfig::from_toml(&text, &p.display().to_string())?
+        }
+        None if a.full => PaperConfig::full(),
+        None => PaperConfig::quick(),
+    };
+    if let Some(seed) = a.seed {
+        cfg.seed = seed;
+    }
+    if let Some(d) = &a.finetune {
+        let epochs = cfg.finetune.as_ref().map_or(10, |f| f.epochs);
+        cfg.finetune = Some(vimu_paper::config::FinetuneConfig {
+            data: d.clone(),
+            epochs,
+        });
+    }
+    Ok(cfg)
+}
+
+/// The seeds of the simulation, training and generation stages.
+struct Seeds {
+    simulate: u64,
+    train: u64,
+    generate: u64,
+}
+
+impl Seeds {
+    fn of(seed: u64) -> Self {
+        Seeds {
+            simulate: seed,
+            train: seed.wrapping_add(1),
+            generate: seed.wrapping_add(2),
+        }
+    }
+}
+
+/// The run's manifest and stage markers, with the resolved configuration written beside.
+fn start<'a>(run: &'a Path, cfg: &PaperConfig, seeds: &Seeds, resume: bool) -> Result<Stages<'a>> {
+    let mut table = toml::Table::new();
+    for (k, v) in [
+        ("simulate", seeds.simulate),
+        ("train", seeds.train),
+        ("generate", seeds.generate),
+    ] {
+        table.insert(k.into(), toml::Value::Integer(v as i64));
+    }
+    let config_value = toml::Value::try_from(cfg).context("configuration")?;
+    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    let st = Stages {
+        manifest: Manifest::new(
+            &run.join("manifest.toml"),
+            command,
+            versions(),
+            config_value,
+            table,
+        ),
+        run,
+        resume,
+    };
+    write_atomic(&run.join("config.toml"), cfg.to_toml().as_bytes())?;
+    Ok(st)
+}
+
+/// The `simulate` stage: the suite's training and test sequences.
+fn simulate_stage(st: &mut Stages, cfg: &PaperConfig, data: &Path, seed: u64) -> Result<()> {
+    let scale = cfg.data.scale.to_string();
+    let test_scale = cfg.data.test_scale().to_string();
+    let variants = cfg.data.variants.to_string();
+    let seed_sim = seed.to_string();
+    let thermal = cfg.data.thermal_scale.map(|f| f.to_string());
+    st.stage("simulate", || {
+        let mut argv = vec![
+            "simulate",
+            "--suite",
+            &cfg.data.suite,
+            "--scale",
+            &scale,
+            "--test-scale",
+            &test_scale,
+            "--variants",
+            &variants,
+            "--seed",
+            &seed_sim,
+            "--out",
+            s(data),
+        ];
+        if let Some(f) = &thermal {
+            argv.extend(["--thermal-scale", f.as_str()]);
+        }
+        vimu(&argv)
+    })?;
+
+    Ok(())
+}
+
+/// The `train` stage, and `finetune` where configured; returns the model to generate with.
+fn train_stages(
+    st: &mut Stages,
+    cfg: &PaperConfig,
+    data: &Path,
+    model_cfg: &Path,
+    seed: u64,
+) -> Result<PathBuf> {
+    let run = st.run;
+    let pretrained = run.join("model");
+    let seed_train = seed.to_string();
+    st.stage("train", || {
+        vimu(&[
+            "train",
+            "--data",
+            s(data),
+            "--config",
+            s(model_cfg),
+            "--out",
+            s(&pretrained),
+            "--seed",
+            &seed_train,
+        ])
+    })?;
+    let model = match &cfg.finetune {
+        None => pretrained.clone(),
+        Some(f) => {
+            let tuned = run.join("model-finetuned");
+            let epochs = f.epochs.to_string();
+            st.stage("finetune", || {
+                vimu(&[
+                    "train",
+                    "--data",
+                    s(&f.data),
+                    "--config",
+                    s(model_cfg),
+                    "--init",
+                    s(&pretrained),
+                    "--out",
+                    s(&tuned),
+                    "--epochs",
+                    &epochs,
+                    "--seed",
+                    &seed_train,
+                ])
+            })?;
+            tuned
+        }
+    };
+
+    Ok(model)
+}
+
+/// One `nav` stage per solver and (IMU, stochastic model) pair; returns each run's key and
+/// folder.
+fn nav_stages(
+    st: &mut Stages,
+    cfg: &PaperConfig,
+    test: &Path,
+    virtual_imu: &Path,
+    geometry: Geometry,
+) -> Result<Vec<(String, PathBuf)>> {
+    let nav_dir = st.run.join("nav");
+    let mut nav_runs = Vec::new();
+    for solver in &cfg.nav.solvers {
+        for (imu, model_kind) in self::nav_runs(cfg.nav.uncalibrated_lowcost) {
+            let key = format!("{imu}/{solver}/{model_kind}");
+            let out = nav_dir.join(key.replace('/', "__"));
+            let (imu_arg, told) = match imu {
+                "virtual" => (s(virtual_imu).to_string(), virtual_geometry(geometry)),
+                UNCALIBRATED => ("lowcost".to_string(), Some("reference")),
+                _ => (imu.to_string(), None),
+            };
+            st.stage(&format!("nav {key}"), || {
+                nav(
+                    test,
+                    &NavRun {
+                        imu: &imu_arg,
+                        geometry: told,
+                        solver,
+                        error_model: model_kind,
+                        smoother_mode: &cfg.nav.smoother_mode,
+                        constraints: &cfg.nav.constraints,
+                        bias_model: cfg.nav.bias_model.as_deref(),
+                    },
+                    &out,
+                )
+            })?;
+            nav_runs.push((key, out));
+        }
+    }
+    Ok(nav_runs)
 }

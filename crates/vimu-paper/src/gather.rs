@@ -20,7 +20,7 @@ pub struct RunFiles<'a> {
 
 /// Writes `table3.*`, `table4.*`, `figures/` and `report.md` into the run folder.
 pub fn gather(cfg: &PaperConfig, f: &RunFiles) -> Result<(), PaperError> {
-    let (t3, t3_md, t4, t4_md) = write_tables(f)?;
+    let Tables { t3, t3_md, t4, t4_md } = write_tables(f)?;
     write_figures(cfg, f)?;
     let figs: Vec<(String, String)> = FIGURES
         .iter()
@@ -76,8 +76,16 @@ fn json(v: &serde_json::Value) -> Result<String, PaperError> {
     serde_json::to_string_pretty(v).map_err(|e| PaperError::Format(e.to_string()))
 }
 
+/// Tables III and IV, and their markdown.
+struct Tables {
+    t3: Vec<(String, ImuRmse)>,
+    t3_md: String,
+    t4: Table4,
+    t4_md: String,
+}
+
 /// Table III from `eval imu`, Table IV from every navigation run; each as JSON and markdown.
-fn write_tables(f: &RunFiles) -> Result<(Vec<(String, ImuRmse)>, String, Table4, String), PaperError> {
+fn write_tables(f: &RunFiles) -> Result<Tables, PaperError> {
     let (run, eval_imu, nav_runs) = (f.run, f.eval_imu, f.nav_runs);
     let t3 = tables::table3_from_json(&tables::read_json(&eval_imu.join("imu_rmse.json"))?)?;
     let t3_md = tables::table3_markdown(&t3);
@@ -102,7 +110,7 @@ fn write_tables(f: &RunFiles) -> Result<(Vec<(String, ImuRmse)>, String, Table4,
     )?;
     write_atomic(&run.join("table4.md"), t4_md.as_bytes())?;
 
-    Ok((t3, t3_md, t4, t4_md))
+    Ok(Tables { t3, t3_md, t4, t4_md })
 }
 
 /// Figs. 3 to 6 and the Allan curves.
