@@ -7,7 +7,8 @@
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use vimu_paper::config::PaperConfig;
+use vimu_model::config::Geometry;
+use vimu_paper::config::{GenerateConfig, PaperConfig};
 use vimu_paper::manifest::Manifest;
 use vimu_paper::write_atomic;
 
@@ -89,62 +90,11 @@ fn airborne(a: AirborneArgs) -> Result<()> {
     };
     let run = a.out.as_path();
     std::fs::create_dir_all(run).with_context(|| format!("creating {}", run.display()))?;
-    let quick = PaperConfig::quick();
-    let mut gen_cfg = quick.generate.clone();
-    if let Some(k) = a.keep_lowcost {
-        gen_cfg.keep_lowcost_s = k;
-        let with = PaperConfig {
-            generate: gen_cfg.clone(),
-            ..quick
-        };
-        with.check()
-            .map_err(anyhow::Error::msg)
-            .with_context(|| format!("--keep-lowcost {k}"))?;
-    }
+    let gen_cfg = generate_config(&a)?;
     let scenario = vimu_sim::Scenario::load(&a.scenario)?;
     let seed = a.seed.unwrap_or(scenario.seed);
-    let mut seeds = toml::Table::new();
-    seeds.insert("simulate".into(), toml::Value::Integer(seed as i64));
-    seeds.insert(
-        "generate".into(),
-        toml::Value::Integer(seed.wrapping_add(2) as i64),
-    );
-    let versions = versions();
-    let mut config = toml::Table::new();
-    config.insert("scenario".into(), a.scenario.display().to_string().into());
-    config.insert("generate".into(), toml::Value::try_from(&gen_cfg)?);
-    let command = std::env::args().collect::<Vec<_>>().join(" ");
-    let mut st = Stages {
-        manifest: Manifest::new(
-            &run.join("manifest.toml"),
-            command,
-            versions,
-            config.into(),
-            seeds,
-        ),
-        run,
-        resume: a.resume,
-    };
-
-    let model = match &a.model {
-        Some(m) => m.clone(),
-        None => {
-            let paper = run.join("paper");
-            let resume = a.resume;
-            st.stage("paper (model)", || {
-                let mut args = vec!["paper", "--quick", "--out", s(&paper)];
-                if resume {
-                    args.push("--resume");
-                }
-                vimu(&args)
-            })?;
-            paper.join("model")
-        }
-    };
-    if !model.is_dir() {
-        anyhow::bail!("--model {}: not a trained model folder", model.display());
-    }
-
+    let mut st = start(&a, run, &gen_cfg, seed)?;
+    let model = model_stage(&mut st, &a)?;
     let seq = run.join("data").join(&scenario.name);
     let seed_s = seed.to_string();
     st.stage("simulate", || {
@@ -172,30 +122,7 @@ fn airborne(a: AirborneArgs) -> Result<()> {
     )?;
 
     let nav_dir = run.join("nav");
-    for (name, imu, model_kind, _) in STREAMS {
-        let out = nav_dir.join(name);
-        let (imu_arg, told) = if imu == "virtual" {
-            (
-                s(&virtual_imu).to_string(),
-                super::paper::virtual_geometry(geometry),
-            )
-        } else {
-            (imu.to_string(), None)
-        };
-        st.stage(&format!("nav {name}"), || {
-            let r = super::paper::NavRun {
-                imu: &imu_arg,
-                geometry: told,
-                solver: "ekf",
-                error_model: model_kind,
-                smoother_mode: "batch",
-                constraints: &[],
-                bias_model: None,
-            };
-            nav(&seq, &r, &out)
-        })?;
-    }
-
+    nav_stages(&mut st, &seq, &virtual_imu, geometry, &nav_dir)?;
     let survey_dir = run.join("survey");
     st.resume = false;
     st.stage("survey", || {
@@ -213,6 +140,109 @@ fn airborne(a: AirborneArgs) -> Result<()> {
     st.manifest.finish()?;
     println!("{}", std::fs::read_to_string(run.join("airborne.md"))?);
     println!("Report: {}", run.join("report.md").display());
+    Ok(())
+}
+
+/// The quick preset's sampler settings, with `--keep-lowcost`.
+fn generate_config(a: &AirborneArgs) -> Result<GenerateConfig> {
+    let quick = PaperConfig::quick();
+    let mut gen_cfg = quick.generate.clone();
+    if let Some(k) = a.keep_lowcost {
+        gen_cfg.keep_lowcost_s = k;
+        let with = PaperConfig {
+            generate: gen_cfg.clone(),
+            ..quick
+        };
+        with.check()
+            .map_err(anyhow::Error::msg)
+            .with_context(|| format!("--keep-lowcost {k}"))?;
+    }
+    Ok(gen_cfg)
+}
+
+/// The run's manifest and stage markers.
+fn start<'a>(a: &AirborneArgs, run: &'a Path, gen_cfg: &GenerateConfig, seed: u64) -> Result<Stages<'a>> {
+    let mut seeds = toml::Table::new();
+    seeds.insert("simulate".into(), toml::Value::Integer(seed as i64));
+    seeds.insert(
+        "generate".into(),
+        toml::Value::Integer(seed.wrapping_add(2) as i64),
+    );
+    let versions = versions();
+    let mut config = toml::Table::new();
+    config.insert("scenario".into(), a.scenario.display().to_string().into());
+    config.insert("generate".into(), toml::Value::try_from(gen_cfg)?);
+    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    Ok(Stages {
+        manifest: Manifest::new(
+            &run.join("manifest.toml"),
+            command,
+            versions,
+            config.into(),
+            seeds,
+        ),
+        run,
+        resume: a.resume,
+    })
+}
+
+/// The model to generate with: `--model`, or the quick paper run's (a stage of its own).
+fn model_stage(st: &mut Stages, a: &AirborneArgs) -> Result<PathBuf> {
+    let run = st.run;
+    let model = match &a.model {
+        Some(m) => m.clone(),
+        None => {
+            let paper = run.join("paper");
+            let resume = a.resume;
+            st.stage("paper (model)", || {
+                let mut args = vec!["paper", "--quick", "--out", s(&paper)];
+                if resume {
+                    args.push("--resume");
+                }
+                vimu(&args)
+            })?;
+            paper.join("model")
+        }
+    };
+    if !model.is_dir() {
+        anyhow::bail!("--model {}: not a trained model folder", model.display());
+    }
+
+    Ok(model)
+}
+
+/// One EKF run per stream (raw, reference, virtual under either model).
+fn nav_stages(
+    st: &mut Stages,
+    seq: &Path,
+    virtual_imu: &Path,
+    geometry: Geometry,
+    nav_dir: &Path,
+) -> Result<()> {
+    for (name, imu, model_kind, _) in STREAMS {
+        let out = nav_dir.join(name);
+        let (imu_arg, told) = if imu == "virtual" {
+            (
+                s(virtual_imu).to_string(),
+                super::paper::virtual_geometry(geometry),
+            )
+        } else {
+            (imu.to_string(), None)
+        };
+        st.stage(&format!("nav {name}"), || {
+            let r = super::paper::NavRun {
+                imu: &imu_arg,
+                geometry: told,
+                solver: "ekf",
+                error_model: model_kind,
+                smoother_mode: "batch",
+                constraints: &[],
+                bias_model: None,
+            };
+            nav(seq, &r, &out)
+        })?;
+    }
+
     Ok(())
 }
 
