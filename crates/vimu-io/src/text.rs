@@ -190,13 +190,26 @@ pub struct AtomicFile {
     out: Option<BufWriter<File>>,
 }
 
+/// The temporary name beside `path` under which a file is written before it is renamed into
+/// place: by [`AtomicFile`], or by [`commit_partial`] for a file another library writes
+/// itself (libtorch's tensors).
+pub fn partial_path(path: &Path) -> Result<PathBuf> {
+    let name = path
+        .file_name()
+        .ok_or_else(|| Error::format(path, "not a file path"))?
+        .to_string_lossy();
+    Ok(path.with_file_name(format!(".{name}.partial-{}", std::process::id())))
+}
+
+/// Renames the file written under [`partial_path`]`(path)` into place.
+pub fn commit_partial(path: &Path) -> Result<()> {
+    let tmp = partial_path(path)?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}
+
 impl AtomicFile {
     pub fn create(path: &Path) -> Result<Self> {
-        let name = path
-            .file_name()
-            .ok_or_else(|| Error::format(path, "not a file path"))?
-            .to_string_lossy();
-        let tmp_path = path.with_file_name(format!(".{name}.partial-{}", std::process::id()));
+        let tmp_path = partial_path(path)?;
         // An output path names where the user wants the file; its folder need not exist yet.
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;

@@ -5,7 +5,9 @@
 //! name and renamed; `checkpoint.json` goes last and names the optimizer step the weight
 //! files belong to, so an interrupted save never leaves a mixed checkpoint that loads.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+use vimu_io::text::{commit_partial, partial_path};
 
 use serde::{Deserialize, Serialize};
 use tch::nn::VarStore;
@@ -100,16 +102,6 @@ pub struct Checkpoint {
     pub state: TrainState,
 }
 
-fn tmp_of(path: &Path) -> PathBuf {
-    let mut s = path.as_os_str().to_owned();
-    s.push(".tmp");
-    PathBuf::from(s)
-}
-
-fn commit(tmp: &Path, path: &Path) -> Result<()> {
-    std::fs::rename(tmp, path).map_err(|e| ModelError::file(path, format!("cannot rename into place: {e}")))
-}
-
 impl Checkpoint {
     pub fn read(dir: &Path) -> Result<Self> {
         let p = dir.join(META);
@@ -142,17 +134,18 @@ impl Checkpoint {
         for (vs, name) in [(model, MODEL), (ema, EMA)] {
             if let Some(vs) = vs {
                 let p = dir.join(name);
-                save_vars(vs, &tmp_of(&p))?;
+                save_vars(vs, &partial_path(&p)?)?;
                 done.push(p);
             }
         }
         if let Some(o) = opt {
             let p = dir.join(OPTIM);
-            o.save(&tmp_of(&p))?;
+            o.save(&partial_path(&p)?)?;
             done.push(p);
         }
+        // Renamed only when all are written, so that the three files always belong together.
         for p in &done {
-            commit(&tmp_of(p), p)?;
+            commit_partial(p)?;
         }
         vimu_io::text::write_atomic(&dir.join(META), self.to_json().as_bytes())?;
         Ok(())

@@ -573,9 +573,8 @@ impl SlowModel {
     pub fn save(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| ModelError::file(dir, e))?;
         let w = dir.join(SLOW_WEIGHTS);
-        let tmp = dir.join(format!("{SLOW_WEIGHTS}.tmp"));
-        save_vars(&self._vs, &tmp)?;
-        std::fs::rename(&tmp, &w).map_err(|e| ModelError::file(&w, e))?;
+        save_vars(&self._vs, &vimu_io::text::partial_path(&w)?)?;
+        vimu_io::text::commit_partial(&w)?;
         let text = serde_json::to_string_pretty(&self.meta).unwrap_or_default();
         vimu_io::text::write_atomic(&dir.join(SLOW_META), text.as_bytes())?;
         Ok(())
