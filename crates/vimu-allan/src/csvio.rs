@@ -9,7 +9,7 @@
 use std::path::Path;
 
 use vimu_io::rows::{MappedRows, RowFormat, RowProblem, map_rows};
-use vimu_io::text::{Delimiter, header_and_body, read_text};
+use vimu_io::text::{Delimiter, data_line, header_and_body, read_text};
 
 use crate::error::{AllanError, Result};
 
@@ -144,8 +144,7 @@ fn first_rows(body: &str, n: usize) -> &str {
             break;
         }
         end += l.len();
-        let s = l.trim_start();
-        if !(s.is_empty() || s.starts_with('#')) {
+        if data_line(l.trim_end_matches(['\n', '\r']), &['#']).is_some() {
             seen += 1;
         }
     }

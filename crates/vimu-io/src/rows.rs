@@ -7,7 +7,7 @@
 //! order, each row's 1-based line number and every problem row, so that callers report
 //! defects (or drop rows) in the same order and with the same words as a sequential reader.
 
-use crate::text::{Delimiter, parse_f64, truncate};
+use crate::text::{Delimiter, data_line, parse_f64, truncate};
 use crate::validate::FindingKind;
 
 /// Below this many bytes a text is parsed on the calling thread (a thread costs more).
@@ -56,6 +56,17 @@ pub struct RowFormat<'a> {
     pub columns: &'a [usize],
     /// The exact number of fields a line must have; `None`: at least enough for `columns`.
     pub n_fields: Option<usize>,
+}
+
+impl RowFormat<'_> {
+    /// The fields a line must have: enough for every column read, and the exact count.
+    fn need(&self) -> usize {
+        self.columns
+            .iter()
+            .max()
+            .map_or(0, |m| m + 1)
+            .max(self.n_fields.unwrap_or(0))
+    }
 }
 
 /// The rows of a text, each made into a `T` on the thread that parsed it, in file order and
@@ -159,6 +170,24 @@ pub fn map_rows<T: Send>(
     out
 }
 
+/// The rows of a sequence file's body: comma-separated, `#` comments, exactly `n` fields,
+/// all of them read.
+pub(crate) fn map_csv_rows<T: Send>(
+    text: &str,
+    first_line: usize,
+    n: usize,
+    map: impl Fn(usize, &[f64]) -> T + Sync,
+) -> MappedRows<T> {
+    let columns: Vec<usize> = (0..n).collect();
+    let fmt = RowFormat {
+        comments: &['#'],
+        delim: Delimiter::Comma,
+        columns: &columns,
+        n_fields: Some(n),
+    };
+    map_rows(text, first_line, &fmt, map)
+}
+
 /// What one thread parsed: its rows, its problems (row index local to the chunk), and its
 /// number of data lines.
 struct Chunk<T> {
@@ -204,12 +233,7 @@ fn parse_chunk<T>(
     map: &impl Fn(usize, &[f64]) -> T,
 ) -> Chunk<T> {
     let width = fmt.columns.len();
-    let need = fmt
-        .columns
-        .iter()
-        .max()
-        .map_or(0, |m| m + 1)
-        .max(fmt.n_fields.unwrap_or(0));
+    let need = fmt.need();
     // slot[i]: the slot of field i among the values, or usize::MAX when it is not read.
     let mut slot = vec![usize::MAX; need];
     for (k, &c) in fmt.columns.iter().enumerate() {
@@ -224,13 +248,9 @@ fn parse_chunk<T>(
     let mut vals = vec![0.0; width];
     let mut fields = Vec::with_capacity(need + 1);
     for (i, raw) in chunk.split('\n').enumerate() {
-        let l = raw.strip_suffix('\r').unwrap_or(raw);
-        let l = l.strip_prefix('\u{feff}').unwrap_or(l);
-        let s = l.trim_start();
-        if s.is_empty() || s.starts_with(fmt.comments) {
+        let Some(line) = data_line(raw.strip_suffix('\r').unwrap_or(raw), fmt.comments) else {
             continue;
-        }
-        let line = l.trim_end();
+        };
         let ok = !duplicated && fast_row(line, fmt, &slot, &mut vals);
         let result = if ok {
             Ok(())
@@ -310,12 +330,7 @@ pub(crate) fn exact_row<'a>(
     vals: &mut [f64],
 ) -> Result<(), RowProblem> {
     fmt.delim.split_raw(line, fields);
-    let need = fmt
-        .columns
-        .iter()
-        .max()
-        .map_or(0, |m| m + 1)
-        .max(fmt.n_fields.unwrap_or(0));
+    let need = fmt.need();
     if fields.len() < need {
         return Err(RowProblem::Short {
             found: fields.len(),

@@ -92,15 +92,17 @@ impl Delimiter {
 /// Lines of a text with 1-based numbers, without line-end characters, skipping blank lines
 /// and lines that start (after spaces) with one of `comments`.
 pub fn data_lines<'a>(text: &'a str, comments: &'a [char]) -> impl Iterator<Item = (usize, &'a str)> + 'a {
-    text.lines().enumerate().filter_map(move |(i, l)| {
-        let l = l.strip_prefix('\u{feff}').unwrap_or(l);
-        let s = l.trim_start();
-        if s.is_empty() || s.starts_with(comments) {
-            None
-        } else {
-            Some((i + 1, l.trim_end()))
-        }
-    })
+    text.lines()
+        .enumerate()
+        .filter_map(move |(i, l)| data_line(l, comments).map(|l| (i + 1, l)))
+}
+
+/// A line (without its line end) as data: `None` when it is blank or starts (after spaces)
+/// with one of `comments`; else the line without a byte-order mark and trailing spaces.
+pub fn data_line<'a>(line: &'a str, comments: &[char]) -> Option<&'a str> {
+    let l = line.strip_prefix('\u{feff}').unwrap_or(line);
+    let s = l.trim_start();
+    (!(s.is_empty() || s.starts_with(comments))).then(|| l.trim_end())
 }
 
 /// The first data line of `text` (as [`data_lines`] gives it, with its number) and the text

@@ -7,8 +7,8 @@ use serde::{Deserialize, Serialize};
 use vimu_core::{ImuSeries, IncrementSample, RateSample};
 
 use crate::error::{Error, Result};
-use crate::rows::{RowFormat, map_rows};
-use crate::text::{Delimiter, RowWriter, header_and_body, match_header_line, read_text};
+use crate::rows::map_csv_rows;
+use crate::text::{RowWriter, header_and_body, match_header_line, read_text};
 use crate::validate::{Checker, FindingKind, ImuRow, ValidationConfig, ValidationReport, check_imu_rows};
 
 /// Header of a rate IMU file.
@@ -117,31 +117,20 @@ pub fn read_imu_full(path: impl AsRef<Path>, cfg: &ValidationConfig) -> Result<I
     };
     let base = if kind == ImuKind::Rates { 7 } else { 8 };
     let n = base + usize::from(temp);
-    let idx: Vec<usize> = (0..n).collect();
-    let parsed = map_rows(
-        body,
-        first_line,
-        &RowFormat {
-            comments: &['#'],
-            delim: Delimiter::Comma,
-            columns: &idx,
-            n_fields: Some(n),
-        },
-        |ln, v| {
-            let (dt, g) = match kind {
-                ImuKind::Rates => (0.0, 1),
-                ImuKind::Increments => (v[1], 2),
-            };
-            ImuRow {
-                line: ln,
-                t: v[0],
-                dt,
-                g: [v[g], v[g + 1], v[g + 2]],
-                a: [v[g + 3], v[g + 4], v[g + 5]],
-                temp: temp.then(|| v[base]),
-            }
-        },
-    );
+    let parsed = map_csv_rows(body, first_line, n, |ln, v| {
+        let (dt, g) = match kind {
+            ImuKind::Rates => (0.0, 1),
+            ImuKind::Increments => (v[1], 2),
+        };
+        ImuRow {
+            line: ln,
+            t: v[0],
+            dt,
+            g: [v[g], v[g + 1], v[g + 2]],
+            a: [v[g + 3], v[g + 4], v[g + 5]],
+            temp: temp.then(|| v[base]),
+        }
+    });
     drop(text);
     let rows = parsed.checked(&mut ck)?;
     if rows.is_empty() && ck.report.rows_read == 0 {

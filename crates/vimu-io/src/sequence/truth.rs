@@ -7,8 +7,8 @@ use serde::{Deserialize, Serialize};
 
 use super::gnss::deg_for;
 use crate::error::Result;
-use crate::rows::{RowFormat, map_rows};
-use crate::text::{Delimiter, RowWriter, header_and_body, match_header_line, read_text};
+use crate::rows::map_csv_rows;
+use crate::text::{RowWriter, header_and_body, match_header_line, read_text};
 use crate::validate::{
     Checker, FindingKind, ValidationConfig, ValidationReport, order_and_rate, position_ok,
 };
@@ -92,32 +92,21 @@ pub fn read_truth_with(
     let mut ck = Checker::new(path, cfg);
     let (header, body, first_line) = header_and_body(&text, &['#']);
     match_header_line(&ck, header, &[TRUTH_HEADER])?;
-    let idx: Vec<usize> = (0..10).collect();
-    let parsed = map_rows(
-        body,
-        first_line,
-        &RowFormat {
-            comments: &['#'],
-            delim: Delimiter::Comma,
-            columns: &idx,
-            n_fields: Some(10),
-        },
-        |ln, v| {
-            (
-                ln,
-                TruthSample {
-                    t: v[0],
-                    lat: v[1].to_radians(),
-                    lon: v[2].to_radians(),
-                    h: v[3],
-                    vel_ned: Vector3::new(v[4], v[5], v[6]),
-                    roll: v[7].to_radians(),
-                    pitch: v[8].to_radians(),
-                    yaw: v[9].to_radians(),
-                },
-            )
-        },
-    );
+    let parsed = map_csv_rows(body, first_line, 10, |ln, v| {
+        (
+            ln,
+            TruthSample {
+                t: v[0],
+                lat: v[1].to_radians(),
+                lon: v[2].to_radians(),
+                h: v[3],
+                vel_ned: Vector3::new(v[4], v[5], v[6]),
+                roll: v[7].to_radians(),
+                pitch: v[8].to_radians(),
+                yaw: v[9].to_radians(),
+            },
+        )
+    });
     drop(text);
     let rows = parsed.checked(&mut ck)?;
     check_truth(rows, ck)
