@@ -4,7 +4,7 @@
 
 use nalgebra::Vector3;
 use vimu_core::IncrementSample;
-use vimu_core::traj::{AnalyticTrajectory, Signal, Turntable};
+use vimu_core::traj::{AnalyticTrajectory, Turntable};
 use vimu_core::{Euler, Geodetic};
 use vimu_nav::metrics::interpolate;
 use vimu_nav::sim::{SimConfig, SimData, corrupt, given_initial, nav_error, simulate};
@@ -199,25 +199,13 @@ fn odometer_from_truth(d: &SimData, scale: f64, seed: u64) -> Vec<OdometerSample
 /// A straight drive north with speed changes (no turns, no body pitch against the path: NHC
 /// holds exactly at the IMU), a 60 s outage from 180 s, five draws of the low-cost sensor.
 /// NHC observes the lateral and vertical velocity: it cuts the cross-track error at the end
-/// of the outage by far more than half; the along-track error (the bias instability of the
-/// forward accelerometer, which NHC cannot see) stays, so the horizontal error falls by about
-/// half; with the odometer as well, by far more.
+/// of the outage by far more than half; the along-track error (the pitch drift that tilts
+/// gravity into the forward axis, and the forward accelerometer's bias, which NHC cannot see)
+/// stays, so the horizontal error falls to about 0.55× (0.52× over these five draws, 0.57×
+/// over 30: `examples/nhc_outage.rs`, docs/nav.md); with the odometer as well, by far more.
 #[test]
 fn nhc_and_odometer_cut_the_horizontal_error_after_a_60_s_outage_on_a_straight_drive() {
-    let w = std::f64::consts::TAU / 50.0;
-    let tr = AnalyticTrajectory {
-        origin: Geodetic::from_degrees(30.5, 114.3, 25.0),
-        north: Signal {
-            poly: vec![0.0, 12.0],
-            sines: vec![(40.0, w, 0.0)],
-        },
-        east: Signal::constant(0.0),
-        up: Signal::constant(0.0),
-        roll: Signal::constant(0.0),
-        pitch_offset: Signal::constant(0.0),
-        start: 0.0,
-        end: 241.0,
-    };
+    let tr = AnalyticTrajectory::straight_drive(241.0);
     let d = simulate(&tr, &config(240.0)).unwrap();
     let profile = vimu_nav::pipeline::load_profile("hguide-i300", std::path::Path::new(PROFILES)).unwrap();
     let t0 = d.states[0].t;

@@ -107,6 +107,24 @@ impl AnalyticTrajectory {
             end: 600.0,
         }
     }
+
+    /// A straight drive north at 12 m/s ± 5 m/s (a 50 s period of speed changes), level, no
+    /// turns and no body pitch against the path, for `end` s: the constraint tests' drive.
+    pub fn straight_drive(end: f64) -> Self {
+        Self {
+            origin: Geodetic::from_degrees(30.5, 114.3, 25.0),
+            north: Signal {
+                poly: vec![0.0, 12.0],
+                sines: vec![(40.0, std::f64::consts::TAU / 50.0, 0.0)],
+            },
+            east: Signal::constant(0.0),
+            up: Signal::constant(0.0),
+            roll: Signal::constant(0.0),
+            pitch_offset: Signal::constant(0.0),
+            start: 0.0,
+            end,
+        }
+    }
 }
 
 impl AnalyticTrajectory {
