@@ -49,11 +49,6 @@ fn main() -> Result<()> {
     dispatch(Cli::parse().command)
 }
 
-/// Runs a vimu command line in this process; `vimu paper` runs its stages this way.
-pub(crate) fn run_cli<'a>(args: impl IntoIterator<Item = &'a str>) -> Result<()> {
-    dispatch(Cli::try_parse_from(args)?.command)
-}
-
 fn dispatch(command: Command) -> Result<()> {
     match command {
         Command::Allan(a) => vimu_allan::cli::run(a),

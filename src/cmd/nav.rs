@@ -4,13 +4,12 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
-use vimu_io::ImuRole;
+use vimu_nav::job::{ModelChoice, NavJob, Source, parse_role};
 use vimu_nav::pipeline::{
-    ImuChoice, InitMode, RunResult, RunSpec, Scenario, Solver, VehicleOptions, eval_solutions, load_profile,
-    load_truth, scenario_from_sequence_as, write_outputs,
+    ImuChoice, InitMode, RunResult, RunSpec, Solver, VehicleOptions, eval_solutions, load_truth,
 };
-use vimu_nav::recording::{HeadingOffsetSetting, RecordingConfig, scenario_from_files};
-use vimu_nav::{BiasMapping, EarthHandling, ImuStochastic, InputConfig, SolveMode, read_solution};
+use vimu_nav::recording::RecordingConfig;
+use vimu_nav::{BiasMapping, EarthHandling, InputConfig, SolveMode, read_solution};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -44,7 +43,7 @@ pub struct Args {
     print_config: bool,
     /// ins, ekf, ekf-rts (forward-backward) or smoother (GTSAM).
     #[arg(long, default_value = "ekf")]
-    solver: String,
+    solver: Solver,
     /// Stochastic IMU model: lowcost, reference, a profile name in scenarios/profiles, a
     /// profile file, or `config` (the noise in --config). Default: lowcost, or the config's.
     #[arg(long)]
@@ -54,7 +53,7 @@ pub struct Args {
     /// bias instability with a 1 h correlation time). Default: the one that navigated best on
     /// held-out simulated sequences (docs/nav.md).
     #[arg(long)]
-    bias_model: Option<String>,
+    bias_model: Option<BiasMapping>,
     #[arg(long, required_unless_present = "print_config")]
     out: Option<PathBuf>,
     /// Withhold GNSS for --outage-length s at the end of every --outage-every s.
@@ -65,7 +64,7 @@ pub struct Args {
     /// truth (the sequence's truth at the start) or gnss (moving start from GNSS velocity).
     /// Default: truth where there is truth.
     #[arg(long)]
-    init: Option<String>,
+    init: Option<InitMode>,
     /// Also use GNSS velocities (EKF).
     #[arg(long)]
     gnss_velocity: bool,
@@ -83,10 +82,10 @@ pub struct Args {
     odometer: bool,
     /// GTSAM solver: batch (Levenberg-Marquardt) or isam2.
     #[arg(long, default_value = "batch")]
-    smoother_mode: String,
+    smoother_mode: SolveMode,
     /// How GTSAM meets the rotating Earth: compensated or coriolis.
     #[arg(long, default_value = "compensated")]
-    earth: String,
+    earth: EarthHandling,
     /// Deviation (m) for GNSS fixes that report none; without it such fixes are an error.
     #[arg(long)]
     default_gnss_std: Option<f64>,
@@ -95,89 +94,68 @@ pub struct Args {
     max_imu_gap: f64,
 }
 
-/// An IMU role of a sequence by its command-line name.
-fn role(name: &str) -> Option<ImuRole> {
-    Some(match name {
-        "lowcost" => ImuRole::Lowcost,
-        "reference" => ImuRole::Reference,
-        "ideal" => ImuRole::Ideal,
-        "ideal-lowcost" => ImuRole::IdealLowcost,
-        "virtual" => ImuRole::Virtual,
-        _ => return None,
-    })
-}
-
-/// The scenario of `--sequence` or of `--config` with its files, and the configuration's
-/// heading-offset setting.
-fn load_scenario(a: &Args, imu: &str) -> Result<(Scenario, HeadingOffsetSetting)> {
+/// The job of the command line: its checks name the flags.
+fn job(a: &Args, imu: &str) -> Result<NavJob> {
     let input = InputConfig {
         max_imu_gap_s: a.max_imu_gap,
         default_gnss_std_m: a.default_gnss_std,
     };
-    let mut heading = HeadingOffsetSetting::default();
-    let scn = match (&a.sequence, &a.config) {
-        (Some(dir), None) => {
-            let choice = match role(imu) {
+    let source = match (&a.sequence, &a.config) {
+        (Some(dir), None) => Source::Sequence {
+            dir: dir.clone(),
+            imu: match parse_role(imu) {
                 Some(r) => ImuChoice::Role(r),
                 None => ImuChoice::File(PathBuf::from(imu)),
-            };
-            let told = match a.geometry.as_deref() {
+            },
+            geometry: match a.geometry.as_deref() {
                 None => None,
-                Some(g) => Some(role(g).with_context(|| {
+                Some(g) => Some(parse_role(g).with_context(|| {
                     format!("--geometry {g:?}: use lowcost, reference, ideal or ideal-lowcost")
                 })?),
-            };
-            scenario_from_sequence_as(dir, &choice, told, &input)
-                .with_context(|| format!("loading {}", dir.display()))?
-        }
-        (None, Some(cfg)) => {
-            let gnss = a.gnss.as_ref().context("--config needs --gnss FILE")?;
-            let mut rc = RecordingConfig::load(cfg)?;
-            rc.profiles = super::profiles_dir();
-            heading = rc.imu.heading_offset_deg;
-            scenario_from_files(&PathBuf::from(&imu), gnss, a.truth.as_deref(), &rc, &input)
-                .with_context(|| format!("loading {imu} and {}", gnss.display()))?
-        }
+            },
+        },
+        (None, Some(cfg)) => Source::Recording {
+            imu: PathBuf::from(imu),
+            gnss: a.gnss.clone().context("--config needs --gnss FILE")?,
+            truth: a.truth.clone(),
+            config: Box::new(RecordingConfig::load(cfg)?),
+            config_path: cfg.clone(),
+        },
         _ => bail!("give either --sequence DIR or --config FILE (with --imu FILE --gnss FILE)"),
     };
-    Ok((scn, heading))
-}
-
-/// The filter's stochastic model: the profile `--error-model` names (with `--bias-model`),
-/// or the configuration's noise; and the name the manifest records.
-fn filter_model(a: &Args, scn: &Scenario) -> Result<(ImuStochastic, String)> {
-    let model_name = a.error_model.clone().unwrap_or_else(|| {
-        if scn.model.is_some() {
-            "config".into()
-        } else {
-            "lowcost".into()
-        }
-    });
-    if model_name == "config" && a.bias_model.is_some() {
-        bail!(
+    let model = match a.error_model.as_deref() {
+        Some("config") if a.bias_model.is_some() => bail!(
             "--bias-model applies to a profile named by --error-model; the noise of --config uses the default mapping"
-        );
-    }
-    let model: ImuStochastic = if model_name == "config" {
-        match (&a.config, scn.model) {
-            (Some(_), Some(m)) => m,
-            (Some(c), None) => bail!(
-                "--error-model config: {} gives no noise (noise = \"PROFILE\" or a [noise] table; see --print-config), or name a profile with --error-model",
-                c.display()
-            ),
-            (None, _) => bail!(
-                "--error-model config needs --config FILE; with --sequence name a profile (lowcost, reference, NAME or FILE)"
-            ),
-        }
-    } else {
-        let mapping = match a.bias_model.as_deref() {
-            None => BiasMapping::DEFAULT,
-            Some(m) => BiasMapping::parse(m)
-                .with_context(|| format!("--bias-model {m:?}: use {}", BiasMapping::NAMES.join(" or ")))?,
-        };
-        ImuStochastic::from_profile_with(&load_profile(&model_name, &super::profiles_dir())?, mapping)
+        ),
+        Some("config") if a.config.is_none() => bail!(
+            "--error-model config needs --config FILE; with --sequence name a profile (lowcost, reference, NAME or FILE)"
+        ),
+        Some("config") => ModelChoice::Config,
+        Some(name) => ModelChoice::Profile {
+            name: name.into(),
+            mapping: a.bias_model.unwrap_or(BiasMapping::DEFAULT),
+        },
+        None => ModelChoice::Default {
+            mapping: a.bias_model,
+        },
     };
-    Ok((model, model_name))
+    Ok(NavJob {
+        source,
+        model,
+        solver: a.solver,
+        init: a.init,
+        outage: a.outage_every.zip(a.outage_length),
+        gnss_velocity: a.gnss_velocity,
+        smoother_mode: a.smoother_mode,
+        earth: a.earth,
+        vehicle: VehicleOptions {
+            nhc: a.nhc,
+            zupt: a.zupt,
+            odometer: a.odometer,
+        },
+        input,
+        profiles: super::profiles_dir(),
+    })
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -188,76 +166,11 @@ pub fn run(a: Args) -> Result<()> {
     let (Some(imu), Some(out)) = (a.imu.clone(), a.out.clone()) else {
         bail!("--imu and --out are required");
     };
-    let (mut scn, heading) = load_scenario(&a, &imu)?;
-    for r in &scn.repairs {
-        eprintln!("repaired: {r}");
-    }
-    let solver = match a.solver.as_str() {
-        "ins" => Solver::Ins,
-        "ekf" => Solver::Ekf,
-        "ekf-rts" | "rts" => Solver::EkfRts,
-        "smoother" | "gtsam" => Solver::Smoother,
-        s => bail!("--solver {s:?}: use ins, ekf, ekf-rts or smoother"),
-    };
-    let (model, model_name) = filter_model(&a, &scn)?;
-    let heading_note = match heading {
-        HeadingOffsetSetting::Given(d) => (d != 0.0).then(|| format!("given {d} deg")),
-        HeadingOffsetSetting::Estimate => {
-            let note;
-            (scn, note) = estimate_heading(scn, model, a.gnss_velocity)?;
-            eprintln!("heading offset: {note}");
-            Some(note)
-        }
-    };
-    let init = match a.init.as_deref() {
-        Some("truth") => InitMode::Truth,
-        Some("gnss") => InitMode::Gnss,
-        None if scn.truth.is_some() => InitMode::Truth,
-        None => InitMode::Gnss,
-        Some(s) => bail!("--init {s:?}: use truth or gnss"),
-    };
-    let spec = RunSpec {
-        solver,
-        model,
-        init,
-        outage: a.outage_every.zip(a.outage_length),
-        use_gnss_velocity: a.gnss_velocity,
-        smoother_mode: match a.smoother_mode.as_str() {
-            "batch" => SolveMode::Batch,
-            "isam2" => SolveMode::Incremental,
-            s => bail!("--smoother-mode {s:?}: use batch or isam2"),
-        },
-        earth: match a.earth.as_str() {
-            "compensated" => EarthHandling::Compensated,
-            "coriolis" => EarthHandling::Coriolis,
-            s => bail!("--earth {s:?}: use compensated or coriolis"),
-        },
-        vehicle: VehicleOptions {
-            nhc: a.nhc,
-            zupt: a.zupt,
-            odometer: a.odometer,
-        },
-    };
-    let r = vimu_nav::pipeline::run(&scn, &spec)?;
-    let manifest = [
-        ("command", std::env::args().collect::<Vec<_>>().join(" ")),
-        ("solver", a.solver.clone()),
-        ("error_model", model_name.clone()),
-        (
-            "bias_model",
-            a.bias_model
-                .clone()
-                .unwrap_or_else(|| BiasMapping::DEFAULT.name().into()),
-        ),
-        ("init", format!("{init:?}")),
-        ("geometry", a.geometry.clone().unwrap_or_else(|| "own".into())),
-        ("heading_offset", heading_note.unwrap_or_else(|| "none".into())),
-        ("outage", format!("{:?}", spec.outage)),
-        ("vehicle_constraints", spec.vehicle.label()),
-        ("version", env!("CARGO_PKG_VERSION").to_string()),
-    ];
-    write_outputs(&out, &scn, &r, &manifest)?;
-    print_summary(&r, &spec);
+    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    let done = job(&a, &imu)?
+        .run(&out, &command)
+        .with_context(|| format!("navigating {imu} into {}", out.display()))?;
+    print_summary(&done.result, &done.spec);
     println!("wrote {}", out.display());
     Ok(())
 }
@@ -294,37 +207,6 @@ fn print_summary(r: &RunResult, spec: &RunSpec) {
             e[e.len() - 1]
         );
     }
-}
-
-/// The first pass of `heading_offset_deg = "estimate"`: an EKF with the run's `model` from a
-/// moving start over all fixes, whose straight driving gives the yaw the mounting misses; the
-/// scenario turned by it.
-fn estimate_heading(
-    scn: vimu_nav::pipeline::Scenario,
-    model: ImuStochastic,
-    use_gnss_velocity: bool,
-) -> Result<(vimu_nav::pipeline::Scenario, String)> {
-    let first = RunSpec {
-        solver: Solver::Ekf,
-        model,
-        init: InitMode::Gnss,
-        outage: None,
-        use_gnss_velocity,
-        smoother_mode: SolveMode::Batch,
-        earth: EarthHandling::Compensated,
-        vehicle: Default::default(),
-    };
-    let r = vimu_nav::pipeline::run(&scn, &first)?;
-    let h = vimu_nav::heading::heading_offset(&r.solution, 5.0, 3f64.to_radians()).context(
-        "heading_offset_deg = \"estimate\": fewer than 100 samples of straight driving above 5 m/s",
-    )?;
-    let note = format!(
-        "estimated {:.2} deg (median absolute deviation {:.2} deg, {} samples of straight driving above 5 m/s)",
-        h.offset.to_degrees(),
-        h.spread.to_degrees(),
-        h.samples
-    );
-    Ok((vimu_nav::heading::rotate_yaw(&scn, h.offset), note))
 }
 
 /// `vimu eval nav`.

@@ -5,7 +5,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use vimu_sim::scenario::find_scenarios_root;
-use vimu_sim::{Scenario, Shard, SimContext, SuiteSpec, simulate_sequence};
+use vimu_sim::{Scenario, Shard, SimContext, SuiteRequest, simulate_sequence};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -84,16 +84,7 @@ fn run_one(sc: &Scenario, ctx: &SimContext, out: &Path, duration: f64) -> Result
         .with_context(|| format!("simulating {} into {}", sc.name, out.display()))?;
     pb.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
-    eprintln!(
-        "{}: {:.0} s simulated in {:.1} s ({:.0}x real time), {} IMU samples, {} GNSS fixes -> {}",
-        sc.name,
-        sum.duration_s,
-        wall,
-        sum.duration_s / wall.max(1e-9),
-        sum.imu_samples,
-        sum.gnss_fixes,
-        sum.dir.display()
-    );
+    eprintln!("{}", sum.line(&sc.name, wall));
     Ok(())
 }
 
@@ -156,18 +147,6 @@ fn run_along(sc: &Scenario, ctx: &SimContext, file: &Path, args: &Args) -> Resul
     Ok(())
 }
 
-/// The command line's sensor overrides.
-fn adjust(sc: &mut Scenario, args: &Args) {
-    for s in &mut sc.sensor {
-        if let Some(f) = args.thermal_scale {
-            s.thermal_scale = Some(f);
-        }
-        if args.oracle && s.role == vimu_sim::scenario::SensorRole::Lowcost {
-            s.oracle = true;
-        }
-    }
-}
-
 pub fn run(args: Args) -> Result<()> {
     match (&args.scenario, &args.suite) {
         (Some(file), None) => {
@@ -176,7 +155,7 @@ pub fn run(args: Args) -> Result<()> {
             if let Some(s) = args.seed {
                 sc.seed = s;
             }
-            adjust(&mut sc, &args);
+            sc.override_sensors(args.thermal_scale, args.oracle);
             let base = file.parent().unwrap_or(Path::new(".")).to_path_buf();
             let root = match &args.scenarios_dir {
                 Some(d) => d.clone(),
@@ -193,13 +172,6 @@ pub fn run(args: Args) -> Result<()> {
             run_one(&sc, &ctx, &args.out, duration)
         }
         (None, Some(name)) => {
-            if !(args.scale.is_finite() && args.scale > 0.0 && args.scale <= 1.0) {
-                bail!("--scale {} must be within (0, 1]", args.scale);
-            }
-            let test_scale = args.test_scale.unwrap_or(args.scale);
-            if !(test_scale.is_finite() && test_scale > 0.0 && test_scale <= 1.0) {
-                bail!("--test-scale {test_scale} must be within (0, 1]");
-            }
             if args.duration.is_some() {
                 bail!("--duration applies to --scenario; use --scale with --suite");
             }
@@ -207,32 +179,35 @@ pub fn run(args: Args) -> Result<()> {
                 .scenarios_dir
                 .clone()
                 .unwrap_or_else(|| super::builtin(Path::new("scenarios")));
-            let path = if name.ends_with(".toml") {
-                super::builtin(Path::new(name))
-            } else {
-                root.join("suites").join(format!("{name}.toml"))
+            let suite = match name.ends_with(".toml") {
+                true => super::builtin(Path::new(name)).display().to_string(),
+                false => name.clone(),
             };
-            let suite = SuiteSpec::load(&path)?;
-            let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-            let ctx = SimContext {
-                base,
-                scenarios_root: root,
+            let request = SuiteRequest {
+                scale: args.scale,
+                test_scale: args.test_scale,
+                variants: args.variants,
+                seed: args.seed,
+                thermal_scale: args.thermal_scale,
+                oracle: args.oracle,
+                shard: args.shard.unwrap_or(Shard::all()),
+                ..SuiteRequest::new(&suite, &root)
             };
-            let shard = args.shard.unwrap_or(Shard::all());
-            let jobs = suite.jobs_scaled(args.variants, args.scale, test_scale, args.seed)?;
-            let mut mine: Vec<_> = jobs.into_iter().filter(|j| shard.takes(j.index)).collect();
-            for job in &mut mine {
-                adjust(&mut job.scenario, &args);
-            }
+            let plan = request.plan()?;
             eprintln!(
                 "suite {}: {} sequences in shard {}/{}",
-                suite.name,
-                mine.len(),
-                shard.index,
-                shard.count
+                plan.suite.name,
+                plan.jobs.len(),
+                request.shard.index,
+                request.shard.count
             );
-            for job in &mine {
-                run_one(&job.scenario, &ctx, &args.out.join(&job.rel_dir), job.duration_s)?;
+            for job in &plan.jobs {
+                run_one(
+                    &job.scenario,
+                    &plan.context,
+                    &args.out.join(&job.rel_dir),
+                    job.duration_s,
+                )?;
             }
             Ok(())
         }

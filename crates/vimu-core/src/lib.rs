@@ -59,6 +59,7 @@ pub const G0: f64 = 9.80665;
 
 pub mod align;
 pub mod attitude;
+pub mod choices;
 pub mod curvilinear;
 pub mod earth;
 pub mod imu;

@@ -123,6 +123,8 @@ pub enum SolveMode {
     Incremental,
 }
 
+vimu_core::choices!(SolveMode { Batch => "batch", Incremental => "isam2" });
+
 /// The marginal covariance of an epoch's position, velocity and attitude in the problem's
 /// navigation frame, ordered and signed as the EKF's error state (so that both solvers' standard
 /// deviations mean the same): `δr = r̂ - r` (m), `δv = v̂ - v` (m/s), `φ` with `R = exp(φ×) R̂`

@@ -21,6 +21,7 @@ pub mod ekf;
 pub mod graph;
 pub mod heading;
 pub mod input;
+pub mod job;
 pub mod metrics;
 pub mod pipeline;
 pub mod plot;

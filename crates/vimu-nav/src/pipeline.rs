@@ -38,6 +38,8 @@ pub enum Solver {
     Smoother,
 }
 
+vimu_core::choices!(Solver { Ins => "ins", Ekf => "ekf", EkfRts => "ekf-rts" | "rts", Smoother => "smoother" | "gtsam" });
+
 /// How the run is started.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum InitMode {
@@ -46,6 +48,8 @@ pub enum InitMode {
     /// Moving-start alignment from GNSS velocity.
     Gnss,
 }
+
+vimu_core::choices!(InitMode { Truth => "truth", Gnss => "gnss" });
 
 /// Data ready for a solver, with the geometry that relates its points.
 #[derive(Clone, Debug, PartialEq)]
@@ -84,6 +88,16 @@ pub struct WheelSpeeds {
     pub std: Option<f64>,
 }
 
+/// One land-vehicle constraint, as a configuration names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VehicleConstraint {
+    Nhc,
+    Zupt,
+    Odometer,
+}
+
+vimu_core::choices!(VehicleConstraint { Nhc => "nhc", Zupt => "zupt", Odometer => "odometer" });
+
 /// The land-vehicle constraints of a run (every solver but the pure INS).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct VehicleOptions {
@@ -93,6 +107,15 @@ pub struct VehicleOptions {
 }
 
 impl VehicleOptions {
+    /// The constraints of a list.
+    pub fn of(list: &[VehicleConstraint]) -> Self {
+        VehicleOptions {
+            nhc: list.contains(&VehicleConstraint::Nhc),
+            zupt: list.contains(&VehicleConstraint::Zupt),
+            odometer: list.contains(&VehicleConstraint::Odometer),
+        }
+    }
+
     /// `none`, or the constraints joined by `+` (`nhc+zupt+odometer`).
     pub fn label(&self) -> String {
         let on: Vec<&str> = [

@@ -62,6 +62,8 @@ pub enum EarthHandling {
     Coriolis,
 }
 
+vimu_core::choices!(EarthHandling { Compensated => "compensated", Coriolis => "coriolis" });
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct SmootherConfig {
     pub model: ImuStochastic,

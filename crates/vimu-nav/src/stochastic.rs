@@ -44,24 +44,9 @@ pub enum BiasMapping {
 impl BiasMapping {
     /// What `--error-model PROFILE` uses (docs/nav.md, "The stochastic model from a profile").
     pub const DEFAULT: BiasMapping = BiasMapping::Datasheet;
-
-    pub const NAMES: [&str; 2] = ["lumped", "datasheet"];
-
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "lumped" => Some(BiasMapping::Lumped),
-            "datasheet" => Some(BiasMapping::Datasheet),
-            _ => None,
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            BiasMapping::Lumped => "lumped",
-            BiasMapping::Datasheet => "datasheet",
-        }
-    }
 }
+
+vimu_core::choices!(BiasMapping { Lumped => "lumped", Datasheet => "datasheet" });
 
 /// One triad (gyro or accelerometer) of the filter's IMU model, SI.
 #[derive(Clone, Copy, Debug, PartialEq)]

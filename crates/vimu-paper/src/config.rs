@@ -1,12 +1,13 @@
-//! The paper run's configuration: one TOML file, with a quick and a full preset.
-//!
-//! The model's own configuration is carried through untouched (`[model]`, in the format of
-//! `vimu train --config`), so this crate does not depend on the model crate.
+//! The paper run's configuration: one TOML file, with a quick and a full preset. Its
+//! `[model]` tables are the model's own configuration (`vimu train --config`'s format).
 
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 use crate::PaperError;
+use vimu_model::config::{Sampler, ScheduleKind};
+use vimu_nav::pipeline::{Solver, VehicleConstraint};
+use vimu_nav::{BiasMapping, SolveMode};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -14,8 +15,8 @@ pub struct PaperConfig {
     /// One seed for the whole run; each stage derives its own from it (see the manifest).
     pub seed: u64,
     pub data: DataConfig,
-    /// Passed to `vimu train --config` as it is.
-    pub model: toml::Table,
+    /// The training configuration (`vimu train --config`'s format; every key has a default).
+    pub model: vimu_model::Config,
     pub generate: GenerateConfig,
     pub nav: NavConfig,
     #[serde(default)]
@@ -54,7 +55,7 @@ impl DataConfig {
 #[serde(deny_unknown_fields)]
 pub struct GenerateConfig {
     /// ddpm or ddim.
-    pub sampler: String,
+    pub sampler: Sampler,
     /// DDIM steps (ignored by ddpm).
     pub steps: usize,
     /// Samples averaged per window.
@@ -68,10 +69,10 @@ pub struct GenerateConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NavConfig {
-    /// Solvers of `vimu nav`: ekf, ekf-rts, smoother.
-    pub solvers: Vec<String>,
+    /// Solvers of `vimu nav`: ins, ekf, ekf-rts, smoother.
+    pub solvers: Vec<Solver>,
     /// batch or isam2.
-    pub smoother_mode: String,
+    pub smoother_mode: SolveMode,
     /// Also navigate the raw low-cost IMU as a user who never calibrated its mounting and
     /// lever arm would (the filter is told the reference's): rows `lowcost-uncalibrated/...`.
     #[serde(default)]
@@ -79,11 +80,11 @@ pub struct NavConfig {
     /// Land-vehicle constraints of the solvers (`vimu nav --nhc/--zupt/--odometer`): any of
     /// nhc, zupt, odometer (not applied to the pure INS).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub constraints: Vec<String>,
+    pub constraints: Vec<VehicleConstraint>,
     /// `vimu nav --bias-model` (lumped or datasheet); absent: vimu nav's default (datasheet
     /// since the measurement in docs/nav.md; the studies of docs/paper.md before it ran lumped).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub bias_model: Option<String>,
+    pub bias_model: Option<BiasMapping>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -113,16 +114,16 @@ impl PaperConfig {
                 variants: 1,
                 thermal_scale: None,
             },
-            model: model_table(16, 30, 200),
+            model: model(16, 30, 200),
             generate: GenerateConfig {
-                sampler: "ddim".into(),
+                sampler: Sampler::Ddim,
                 steps: 20,
                 samples: 1,
                 keep_lowcost_s: 0.0,
             },
             nav: NavConfig {
-                solvers: vec!["ekf".into(), "smoother".into()],
-                smoother_mode: "batch".into(),
+                solvers: vec![Solver::Ekf, Solver::Smoother],
+                smoother_mode: SolveMode::Batch,
                 uncalibrated_lowcost: false,
                 constraints: Vec::new(),
                 bias_model: None,
@@ -142,9 +143,9 @@ impl PaperConfig {
                 variants: 1,
                 thermal_scale: None,
             },
-            model: model_table(64, 100, 200),
+            model: model(64, 100, 200),
             generate: GenerateConfig {
-                sampler: "ddim".into(),
+                sampler: Sampler::Ddim,
                 steps: 50,
                 samples: 4,
                 keep_lowcost_s: 0.0,
@@ -180,12 +181,7 @@ impl PaperConfig {
         {
             return Err(format!("data.thermal_scale {f} must be within [0, 100]"));
         }
-        if !["ddpm", "ddim"].contains(&self.generate.sampler.as_str()) {
-            return Err(format!(
-                "generate.sampler {:?}: use ddpm or ddim",
-                self.generate.sampler
-            ));
-        }
+        self.model.validate().map_err(|e| format!("[model]: {e}"))?;
         if !(self.generate.keep_lowcost_s >= 0.0 && self.generate.keep_lowcost_s.is_finite()) {
             return Err("generate.keep_lowcost_s must be >= 0".into());
         }
@@ -195,27 +191,6 @@ impl PaperConfig {
         if self.nav.solvers.is_empty() {
             return Err("nav.solvers is empty".into());
         }
-        for c in &self.nav.constraints {
-            if !["nhc", "zupt", "odometer"].contains(&c.as_str()) {
-                return Err(format!("nav.constraints: {c:?} is not nhc, zupt or odometer"));
-            }
-        }
-        if let Some(b) = &self.nav.bias_model
-            && !["lumped", "datasheet"].contains(&b.as_str())
-        {
-            return Err(format!("nav.bias_model {b:?}: use lumped or datasheet"));
-        }
-        for s in &self.nav.solvers {
-            if !["ins", "ekf", "ekf-rts", "smoother"].contains(&s.as_str()) {
-                return Err(format!("nav.solvers: {s:?} is not ins, ekf, ekf-rts or smoother"));
-            }
-        }
-        if !["batch", "isam2"].contains(&self.nav.smoother_mode.as_str()) {
-            return Err(format!(
-                "nav.smoother_mode {:?}: use batch or isam2",
-                self.nav.smoother_mode
-            ));
-        }
         if self.figures.window_length.is_nan() || self.figures.window_length <= 0.0 {
             return Err("figures.window_length must be positive".into());
         }
@@ -223,13 +198,16 @@ impl PaperConfig {
     }
 }
 
-/// The model configuration of the presets, in `vimu train --config` form.
-fn model_table(channels: i64, epochs: i64, window: i64) -> toml::Table {
-    let text = format!(
-        "[net]\nchannels = {channels}\n[schedule]\nkind = \"allan_scaled\"\n[data]\nwindow = {window}\nstride = 50\n\
-         [train]\nepochs = {epochs}\n"
-    );
-    text.parse().unwrap_or_default()
+/// The model configuration of the presets: the defaults with the Allan-scaled schedule,
+/// windows of `window` samples every 50, and the given width and epochs.
+fn model(channels: i64, epochs: usize, window: usize) -> vimu_model::Config {
+    let mut m = vimu_model::Config::default();
+    m.net.channels = channels;
+    m.schedule.kind = ScheduleKind::AllanScaled;
+    m.data.window = window;
+    m.data.stride = 50;
+    m.train.epochs = epochs;
+    m
 }
 
 #[cfg(test)]
@@ -241,27 +219,33 @@ mod tests {
         for c in [PaperConfig::quick(), PaperConfig::full()] {
             c.check().unwrap();
             assert_eq!(PaperConfig::from_toml(&c.to_toml(), "preset").unwrap(), c);
-            assert_eq!(c.model["net"]["channels"].as_integer().map(|x| x > 0), Some(true));
+            // The preset's model is what its [model] tables say with every other key at its
+            // default, as `vimu train --config` reads them.
+            let text = format!(
+                "[net]\nchannels = {}\n[schedule]\nkind = \"allan_scaled\"\n[data]\nwindow = 200\nstride = 50\n[train]\nepochs = {}\n",
+                c.model.net.channels, c.model.train.epochs
+            );
+            assert_eq!(vimu_model::Config::from_toml(&text).unwrap(), c.model);
         }
         assert_eq!(PaperConfig::full().data.scale, 1.0);
     }
 
     #[test]
     fn bad_files_name_the_key() {
+        let text = PaperConfig::quick()
+            .to_toml()
+            .replace("solvers = [\n    \"ekf\",", "solvers = [\n    \"kalman\",");
+        let err = PaperConfig::from_toml(&text, "my.toml").unwrap_err().to_string();
+        assert!(
+            err.contains("my.toml") && err.contains("\"kalman\": use ins, ekf, ekf-rts or smoother"),
+            "{err}"
+        );
         let mut c = PaperConfig::quick();
-        c.nav.solvers = vec!["kalman".into()];
-        let err = PaperConfig::from_toml(&c.to_toml(), "my.toml")
-            .unwrap_err()
-            .to_string();
-        assert!(err.contains("my.toml") && err.contains("kalman"), "{err}");
-        let mut c = PaperConfig::quick();
-        c.nav.constraints = vec!["nhc".into(), "odometer".into()];
+        c.nav.constraints = vec![VehicleConstraint::Nhc, VehicleConstraint::Odometer];
         assert_eq!(PaperConfig::from_toml(&c.to_toml(), "ok.toml").unwrap(), c);
-        c.nav.constraints.push("wheels".into());
-        let err = PaperConfig::from_toml(&c.to_toml(), "my.toml")
-            .unwrap_err()
-            .to_string();
-        assert!(err.contains("nav.constraints") && err.contains("wheels"), "{err}");
+        let text = c.to_toml().replace("\"odometer\"", "\"wheels\"");
+        let err = PaperConfig::from_toml(&text, "my.toml").unwrap_err().to_string();
+        assert!(err.contains("constraints") && err.contains("wheels"), "{err}");
         let err = PaperConfig::from_toml("seed = 1\nbogus = 2\n", "x.toml")
             .unwrap_err()
             .to_string();

@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use crate::config::PaperConfig;
+use crate::steps::{FilterModel, NavKey, Stream};
 use crate::tables::{self, ImuRmse, Table4};
 use crate::{PaperError, figures, report, write_atomic};
 
@@ -14,8 +15,8 @@ pub struct RunFiles<'a> {
     pub test: &'a Path,
     pub virtual_imu: &'a Path,
     pub eval_imu: &'a Path,
-    /// Each navigation run by its key (`IMU/SOLVER/MODEL`) and folder.
-    pub nav_runs: &'a [(String, PathBuf)],
+    /// Each navigation run by its key and folder.
+    pub nav_runs: &'a [(NavKey, PathBuf)],
 }
 
 /// Writes `table3.*`, `table4.*`, `figures/` and `report.md` into the run folder.
@@ -99,7 +100,7 @@ fn write_tables(f: &RunFiles) -> Result<Tables, PaperError> {
     for (key, dir) in nav_runs {
         let m = dir.join("metrics.json");
         t4.insert(
-            key.clone(),
+            key.to_string(),
             tables::stats_from_json(&tables::read_json(&m)?, &m.display().to_string())?,
         );
     }
@@ -141,17 +142,18 @@ fn write_figures(cfg: &PaperConfig, f: &RunFiles) -> Result<(), PaperError> {
     figures::allan_curves(&fig_dir, &streams, seq.meta.rate_hz)?;
 
     // Figs. 4-6 with the first solver: raw under the low-cost model, virtual under both.
-    let solver = &cfg.nav.solvers[0];
+    let solver = cfg.nav.solvers[0];
     let mut sols = Vec::new();
     let mut errs = Vec::new();
-    for (imu, m) in [
-        ("lowcost", "lowcost"),
-        ("virtual", "lowcost"),
-        ("virtual", "reference"),
-        ("reference", "reference"),
+    for (stream, m) in [
+        (Stream::Lowcost, FilterModel::Lowcost),
+        (Stream::Virtual, FilterModel::Lowcost),
+        (Stream::Virtual, FilterModel::Reference),
+        (Stream::Reference, FilterModel::Reference),
     ] {
-        let key = format!("{imu}/{solver}/{m}");
+        let key = NavKey::new(stream, solver, m);
         if let Some((_, dir)) = nav_runs.iter().find(|(k, _)| *k == key) {
+            let key = key.to_string();
             let sol = vimu_nav::read_solution(&dir.join("solution.csv"))?;
             errs.push((
                 key.clone(),
@@ -177,8 +179,8 @@ fn notes(cfg: &PaperConfig, t3: &[(String, ImuRmse)], t4: &Table4) -> Vec<String
     let mut worse = false;
     for solver in &cfg.nav.solvers {
         if let (Some(b), Some(v)) = (
-            t4.get(&format!("lowcost/{solver}/lowcost")),
-            t4.get(&format!("virtual/{solver}/reference")),
+            t4.get(&NavKey::new(Stream::Lowcost, *solver, FilterModel::Lowcost).to_string()),
+            t4.get(&NavKey::new(Stream::Virtual, *solver, FilterModel::Reference).to_string()),
         ) {
             let p = 100.0 * vimu_nav::improvement(&b.rms[..3], &v.rms[..3]);
             let at = 100.0 * vimu_nav::improvement(&b.rms[3..], &v.rms[3..]);
@@ -187,7 +189,9 @@ fn notes(cfg: &PaperConfig, t3: &[(String, ImuRmse)], t4: &Table4) -> Vec<String
                 "{solver}: virtual data under the high-grade model against raw data under the low-cost model: \
                  RMS position improvement {p:.1} %, attitude {at:.1} % (negative: virtual is worse)."
             ));
-            if let Some(bound) = t4.get(&format!("ideal-lowcost/{solver}/reference")) {
+            if let Some(bound) =
+                t4.get(&NavKey::new(Stream::IdealLowcost, *solver, FilterModel::Reference).to_string())
+            {
                 let bp = 100.0 * vimu_nav::improvement(&b.rms[..3], &bound.rms[..3]);
                 let ba = 100.0 * vimu_nav::improvement(&b.rms[3..], &bound.rms[3..]);
                 let gp = 100.0 * vimu_nav::gap_closed(&b.rms[..3], &v.rms[..3], &bound.rms[..3]);
@@ -210,12 +214,7 @@ fn notes(cfg: &PaperConfig, t3: &[(String, ImuRmse)], t4: &Table4) -> Vec<String
                 .into(),
         );
     }
-    let slow_on = cfg
-        .model
-        .get("slow")
-        .and_then(|t| t.get("enabled"))
-        .and_then(|v| v.as_bool())
-        .unwrap_or(false);
+    let slow_on = cfg.model.slow.enabled;
     let thermal = cfg
         .data
         .thermal_scale
@@ -231,16 +230,18 @@ fn notes(cfg: &PaperConfig, t3: &[(String, ImuRmse)], t4: &Table4) -> Vec<String
     } else {
         format!(
             "Vehicle constraints ([nav] constraints): {} in every row but the pure INS.",
-            cfg.nav.constraints.join(" + ")
+            cfg.nav
+                .constraints
+                .iter()
+                .map(|c| c.name())
+                .collect::<Vec<_>>()
+                .join(" + ")
         )
     });
     notes.push(format!(
         "Bias model of the filters' stochastic models ([nav] bias_model, vimu nav --bias-model): {} \
          (docs/nav.md, \"Stochastic model from a profile\").",
-        cfg.nav
-            .bias_model
-            .as_deref()
-            .unwrap_or(vimu_nav::BiasMapping::DEFAULT.name())
+        cfg.nav.bias_model.unwrap_or(vimu_nav::BiasMapping::DEFAULT)
     ));
     notes.push(
         "Same seed, same machine: the same tables. Another machine may differ in the last digits of the \

@@ -1,13 +1,19 @@
-//! The paper's experiment end to end: from the files that `vimu simulate`, `train`,
-//! `generate`, `eval imu` and `nav` leave in a run folder, the tables (III and IV), the figures
-//! (3 to 6 and the Allan curves), the report page and the run manifest.
+//! The paper's experiment end to end: its stages ([`run`]: simulate, train, generate,
+//! evaluate, navigate, each a library call with typed settings, resumable through marker
+//! files), and from the files they leave in a run folder the tables (III and IV), the figures
+//! (3 to 6 and the Allan curves), the report page and the run manifest; the airborne
+//! experiment ([`airborne`]) on the same stages.
 
+pub mod airborne;
 pub mod config;
 pub mod figures;
 pub mod gather;
 pub mod manifest;
 pub mod paper_numbers;
 pub mod report;
+pub mod run;
+pub mod stages;
+pub mod steps;
 pub mod tables;
 
 use std::path::{Path, PathBuf};
@@ -26,6 +32,15 @@ pub enum PaperError {
     Data(#[from] vimu_io::Error),
     #[error(transparent)]
     Allan(#[from] vimu_allan::AllanError),
+    #[error(transparent)]
+    Sim(#[from] vimu_sim::SimError),
+    #[error(transparent)]
+    Model(#[from] vimu_model::ModelError),
+    #[error(transparent)]
+    Survey(#[from] vimu_survey::SurveyError),
+    /// A stage that failed, and why.
+    #[error("stage {name}: {source}")]
+    Stage { name: String, source: Box<PaperError> },
 }
 
 impl PaperError {

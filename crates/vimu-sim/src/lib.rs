@@ -44,7 +44,7 @@ pub mod suite;
 pub use mujoco_run::{MujocoError, SiteImu, SiteImuSample};
 pub use scenario::{Scenario, Scene};
 pub use sequence::{SequenceSummary, SimContext, simulate_sequence};
-pub use suite::{Shard, SuiteEntry, SuiteSpec};
+pub use suite::{Shard, SuiteEntry, SuitePlan, SuiteRequest, SuiteSpec};
 
 use std::path::PathBuf;
 

@@ -343,6 +343,19 @@ fn default_road_class() -> char {
 }
 
 impl Scenario {
+    /// The command line's sensor overrides: every IMU's thermal scale, and the oracle files
+    /// of the low-cost IMU.
+    pub fn override_sensors(&mut self, thermal_scale: Option<f64>, oracle: bool) {
+        for s in &mut self.sensor {
+            if let Some(f) = thermal_scale {
+                s.thermal_scale = Some(f);
+            }
+            if oracle && s.role == SensorRole::Lowcost {
+                s.oracle = true;
+            }
+        }
+    }
+
     /// Parses and checks a scenario; `file` names it in errors.
     pub fn from_toml_str(text: &str, file: &Path) -> Result<Self, SimError> {
         let sc: Scenario = toml::from_str(text).map_err(|e| SimError::Scenario {

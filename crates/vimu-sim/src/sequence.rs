@@ -76,6 +76,20 @@ pub struct SequenceSummary {
     pub duration_s: f64,
 }
 
+impl SequenceSummary {
+    /// One line for the console: what scenario `name` gave in `wall_s` seconds.
+    pub fn line(&self, name: &str, wall_s: f64) -> String {
+        format!(
+            "{name}: {:.0} s simulated in {wall_s:.1} s ({:.0}x real time), {} IMU samples, {} GNSS fixes -> {}",
+            self.duration_s,
+            self.duration_s / wall_s.max(1e-9),
+            self.imu_samples,
+            self.gnss_fixes,
+            self.dir.display()
+        )
+    }
+}
+
 struct SensorChain {
     spec: SensorSpec,
     profile_name: String,

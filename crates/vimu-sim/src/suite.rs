@@ -15,9 +15,10 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::scenario::{Scenario, Scene, Segment};
+use crate::sequence::SimContext;
 use crate::{SimError, derive_seed};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -89,6 +90,85 @@ pub struct Job {
     pub rel_dir: String,
     pub scenario: Scenario,
     pub duration_s: f64,
+}
+
+/// What `vimu simulate --suite` asks for: a suite by name (a file `suites/<name>.toml` of the
+/// scenarios folder) or path, its scales and variants, the seed, and the sensor overrides.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SuiteRequest {
+    /// A suite name, or a path ending in `.toml`.
+    pub suite: String,
+    /// The scenarios folder (holds `suites/`, `profiles/` and `vehicles/`).
+    pub scenarios_root: PathBuf,
+    pub scale: f64,
+    /// The test split's scale (default `scale`).
+    pub test_scale: Option<f64>,
+    pub variants: usize,
+    /// Replaces the suite's seed.
+    pub seed: Option<u64>,
+    /// Replaces every IMU's `thermal_scale`.
+    pub thermal_scale: Option<f64>,
+    /// Also write the low-cost IMU once per error source removed.
+    pub oracle: bool,
+    pub shard: Shard,
+}
+
+/// The jobs of a request, with where their relative paths point.
+pub struct SuitePlan {
+    pub suite: SuiteSpec,
+    pub context: SimContext,
+    /// This shard's jobs, the overrides applied.
+    pub jobs: Vec<Job>,
+}
+
+impl SuiteRequest {
+    /// A suite with every default: full length, one variant, its own seed, all shards.
+    pub fn new(suite: &str, scenarios_root: &Path) -> Self {
+        SuiteRequest {
+            suite: suite.into(),
+            scenarios_root: scenarios_root.to_path_buf(),
+            scale: 1.0,
+            test_scale: None,
+            variants: 1,
+            seed: None,
+            thermal_scale: None,
+            oracle: false,
+            shard: Shard::all(),
+        }
+    }
+
+    /// The suite file this request names.
+    pub fn path(&self) -> PathBuf {
+        if self.suite.ends_with(".toml") {
+            PathBuf::from(&self.suite)
+        } else {
+            self.scenarios_root
+                .join("suites")
+                .join(format!("{}.toml", self.suite))
+        }
+    }
+
+    /// Checks the scales, loads the suite and plans this shard's jobs.
+    pub fn plan(&self) -> Result<SuitePlan, SimError> {
+        let test_scale = self.test_scale.unwrap_or(self.scale);
+        for (name, v) in [("scale", self.scale), ("test scale", test_scale)] {
+            if !(v.is_finite() && v > 0.0 && v <= 1.0) {
+                return Err(SimError::Invalid(format!("{name} {v} must be within (0, 1]")));
+            }
+        }
+        let path = self.path();
+        let suite = SuiteSpec::load(&path)?;
+        let context = SimContext {
+            base: path.parent().unwrap_or(Path::new(".")).to_path_buf(),
+            scenarios_root: self.scenarios_root.clone(),
+        };
+        let mut jobs = suite.jobs_scaled(self.variants, self.scale, test_scale, self.seed)?;
+        jobs.retain(|j| self.shard.takes(j.index));
+        for job in &mut jobs {
+            job.scenario.override_sensors(self.thermal_scale, self.oracle);
+        }
+        Ok(SuitePlan { suite, context, jobs })
+    }
 }
 
 impl SuiteSpec {

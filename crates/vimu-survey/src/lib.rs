@@ -8,6 +8,7 @@
 pub mod figures;
 pub mod georef;
 pub mod ply;
+pub mod streams;
 pub mod thickness;
 
 use std::path::{Path, PathBuf};
