@@ -12,6 +12,8 @@ demo: setup
 test: setup
 	$(CARGO) fmt --all --check
 	$(CARGO) clippy --workspace --all-targets -- -D warnings
+	# The configuration types and the EKF build without libtorch and CPython.
+	$(CARGO) clippy -p vimu-model -p vimu-nav --no-default-features -- -D warnings
 	$(CARGO) test --workspace
 
 # The training/generation binary for a GPU node (README, "On a GPU machine"): its own

@@ -1,3 +1,6 @@
 fn main() {
-    vimu_build::link(&[vimu_build::Native::Torch]);
+    // Only the `torch` feature links libtorch.
+    if std::env::var_os("CARGO_FEATURE_TORCH").is_some() {
+        vimu_build::link(&[vimu_build::Native::Torch]);
+    }
 }

@@ -544,6 +544,7 @@ impl Config {
     }
 }
 
+#[cfg(feature = "torch")]
 /// `cpu`, `cuda` (an error where no CUDA device is usable) or `auto` (CUDA where available).
 /// `cuda` and `auto` first load libtorch's CUDA backend ([`crate::cuda::load`]).
 pub fn parse_device(s: &str) -> Result<tch::Device> {

@@ -17,6 +17,7 @@ pub enum ModelError {
     Io(#[from] vimu_io::Error),
     #[error(transparent)]
     Allan(#[from] vimu_allan::AllanError),
+    #[cfg(feature = "torch")]
     #[error("libtorch: {0}")]
     Torch(#[from] tch::TchError),
 }
@@ -28,6 +29,7 @@ impl ModelError {
             what: what.to_string(),
         }
     }
+    #[cfg(feature = "torch")]
     pub(crate) fn ckpt(path: impl Into<PathBuf>, what: impl std::fmt::Display) -> Self {
         ModelError::Checkpoint {
             path: path.into(),

@@ -150,7 +150,10 @@ impl Generator {
         rng: &mut ChaCha8Rng,
     ) -> Result<Vec<Vec<[f64; 6]>>> {
         let norm = self.ckpt.norm;
-        let ts: Vec<Tensor> = windows.iter().map(|w| data::rows_tensor(w, &norm)).collect();
+        let ts: Vec<Tensor> = windows
+            .iter()
+            .map(|w| crate::windows::rows_tensor(w, &norm))
+            .collect();
         let cond = Tensor::cat(&ts, 0).to_device(self.device);
         let out = self
             .sample(&cond, cfg, rng)

@@ -17,12 +17,13 @@ use tch::{Device, Kind, Tensor, nn::VarStore};
 
 use crate::checkpoint::{self, Checkpoint, EpochRecord, RngState, TrainState};
 use crate::config::{Config, Geometry, Method, Prediction, ScheduleKind, Target};
-use crate::data::{self, Normalization, PairedSequence, WindowSet};
+use crate::data::{self, Normalization, PairedSequence};
 use crate::error::{ModelError, Result};
 use crate::net::{UNet, parameter_count};
 use crate::optim::{self, AdamW};
 use crate::schedule::{Schedule, profile_sigmas};
 use crate::slow::SlowModel;
+use crate::windows::WindowSet;
 
 /// Training and validation sequences of a data set.
 #[derive(Clone, Debug)]

@@ -8,7 +8,8 @@
 //!   smoothing, and the pure INS.
 //! * [`constraints`]: NHC, ZUPT/ZARU and a wheel odometer (the EKF's 22nd state) for the EKF and
 //!   the smoother.
-//! * [`smoother`]: the factor-graph smoother on the real GTSAM 4.3 through [`graph`].
+//! * [`smoother`]: the factor-graph smoother through [`graph`]'s backend boundary, on the real
+//!   GTSAM 4.3 ([`gtsam`], the `gtsam` feature: pyo3 and the embedded CPython, on by default).
 //! * [`metrics`]: E/N/U and yaw/pitch/roll errors against truth, RMS / MAX / CEP95, the
 //!   improvement on the norm of three per-axis values (Table IV), CDFs, outage errors.
 //! * [`plot`]: small self-written SVG line charts.
@@ -19,6 +20,8 @@
 pub mod constraints;
 pub mod ekf;
 pub mod graph;
+#[cfg(feature = "gtsam")]
+pub mod gtsam;
 pub mod heading;
 pub mod input;
 pub mod job;
@@ -35,8 +38,10 @@ pub use constraints::{Constraints, Nhc, Odometer, OdometerSample, Zupt};
 pub use ekf::{EkfConfig, EkfOutput, run_ekf, run_ins};
 pub use graph::{
     FactorGraphBackend, GraphEpoch, GraphError, GraphProblem, GraphSolution, ImuNoise, NavCovariance,
-    PyGtsam, SolveMode,
+    SolveMode,
 };
+#[cfg(feature = "gtsam")]
+pub use gtsam::PyGtsam;
 pub use input::{ImuErrors, InitialState, InputConfig, Prepared, align_moving, outage_windows, prepare};
 pub use metrics::{ErrorSeries, Stats, Table, compare, gap_closed, improvement};
 pub use smoother::{EarthHandling, SmootherConfig, SmootherOutput, run_smoother};

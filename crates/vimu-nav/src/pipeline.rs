@@ -23,7 +23,7 @@ use crate::metrics::{ErrorSeries, Stats, Table, as_truth, compare, outage_errors
 use crate::plot::{Series, cdf_points, line_chart};
 use crate::smoother::{EarthHandling, SmootherConfig, run_smoother};
 use crate::solution::{NavSample, write_solution};
-use crate::{EkfConfig, ImuStochastic, NavError, PyGtsam, SolveMode, run_ekf, run_ins};
+use crate::{EkfConfig, ImuStochastic, NavError, SolveMode, run_ekf, run_ins};
 
 /// Which solver.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -313,6 +313,19 @@ pub fn load_profile(name: &str, profiles: &Path) -> Result<SensorProfile, NavErr
     SensorProfile::load(path).map_err(|e| NavError::Input(e.to_string()))
 }
 
+/// The factor-graph backend of this build.
+#[cfg(feature = "gtsam")]
+fn backend() -> Result<crate::gtsam::PyGtsam, NavError> {
+    Ok(crate::gtsam::PyGtsam)
+}
+
+#[cfg(not(feature = "gtsam"))]
+fn backend() -> Result<crate::graph::NoBackend, NavError> {
+    Err(NavError::Input(
+        "the smoother needs GTSAM: this build of vimu-nav has no `gtsam` feature".into(),
+    ))
+}
+
 /// Everything about a run but the data.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunSpec {
@@ -421,7 +434,7 @@ pub fn run(s: &Scenario, spec: &RunSpec) -> Result<RunResult, NavError> {
             c.mode = spec.smoother_mode;
             c.earth = spec.earth;
             c.constraints = spec.vehicle.constraints(s)?;
-            let o = run_smoother(&s.imu, &s.gnss, &init, &c, &PyGtsam)?;
+            let o = run_smoother(&s.imu, &s.gnss, &init, &c, &backend()?)?;
             (constraint_updates, odometer_scale) = (o.constraint_factors, o.odometer_scale);
             (o.samples, o.gnss_factors)
         }

@@ -656,13 +656,13 @@ mod tests {
         }
     }
 
-    /// The hand-solved linear graph of [`crate::graph::tests`] through the whole path that
+    /// The hand-solved linear graph of [`crate::gtsam::tests`] through the whole path that
     /// makes the solution's deviations: GTSAM's marginals, the backend's extraction and
     /// conversion, the tangent-to-local-NED rotation, the deviations.
     #[test]
     fn solution_deviations_of_the_linear_graph_follow_its_hand_solved_covariance() {
-        use crate::graph::covariances_from_backend;
-        use crate::graph::tests::LinearGraph;
+        use crate::gtsam::covariances_from_backend;
+        use crate::gtsam::tests::LinearGraph;
         use vimu_core::Euler;
         let g = LinearGraph::new();
         let (batch, ..) = g.gtsam();
