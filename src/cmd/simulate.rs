@@ -59,7 +59,7 @@ pub struct Args {
     trajectory_config: Option<PathBuf>,
     /// GNSS scene quality along --trajectory: open_sky, urban, trees, elevated, tunnel.
     #[arg(long, default_value = "open_sky", requires = "trajectory")]
-    scene: String,
+    scene: vimu_sim::scenario::Scene,
     /// Scenarios folder (holds profiles/, vehicles/, suites/); default: found from the
     /// scenario file, else ./scenarios.
     #[arg(long)]
@@ -113,13 +113,6 @@ fn run_along(sc: &Scenario, ctx: &SimContext, file: &Path, args: &Args) -> Resul
             (s.lat, s.lon, s.h) = (p.lat, p.lon, p.h);
         }
     }
-    let scene: vimu_sim::scenario::Scene =
-        toml::Value::String(args.scene.clone()).try_into().map_err(|_| {
-            anyhow::anyhow!(
-                "--scene {:?}: one of open_sky, urban, trees, elevated, tunnel",
-                args.scene
-            )
-        })?;
     // GPS seconds since 1980 are past 1e8 s (1983); stamps of a relative scale are not.
     let time_scale = if samples.first().is_some_and(|s| s.t > 1e8) {
         vimu_io::sequence::TimeScale::Gps
@@ -132,7 +125,7 @@ fn run_along(sc: &Scenario, ctx: &SimContext, file: &Path, args: &Args) -> Resul
         source: file.display().to_string(),
     };
     let start = Instant::now();
-    let sum = vimu_sim::sequence::along::simulate_along(&given, sc, scene, ctx, &args.out)
+    let sum = vimu_sim::sequence::along::simulate_along(&given, sc, args.scene, ctx, &args.out)
         .with_context(|| format!("simulating along {} into {}", file.display(), args.out.display()))?;
     eprintln!(
         "{}: {:.0} s along {} in {:.1} s, {} IMU samples, {} GNSS fixes -> {}",

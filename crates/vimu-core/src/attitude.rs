@@ -199,6 +199,36 @@ pub(crate) fn right_jacobian_inv(r: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::identity() + k * 0.5 + k * k * c
 }
 
+/// How a sensor (IMU, LiDAR) sits in the vehicle: the roll, pitch and yaw in degrees (ZYX)
+/// of its axes relative to the vehicle body frame (forward-right-down), as `meta.toml`,
+/// scenarios and `vimu nav` configurations write it. The one place that turns those angles
+/// into a rotation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Mounting {
+    pub rpy_deg: [f64; 3],
+}
+
+impl Mounting {
+    pub fn new(rpy_deg: [f64; 3]) -> Self {
+        Mounting { rpy_deg }
+    }
+
+    fn euler(&self) -> Euler {
+        let [r, p, y] = self.rpy_deg;
+        Euler::from_degrees(r, p, y)
+    }
+
+    /// Sensor axes to vehicle axes (a sensor vector `x` is `C x` in the vehicle frame).
+    pub fn to_vehicle(&self) -> Matrix3<f64> {
+        self.euler().to_dcm()
+    }
+
+    /// The same rotation as a unit quaternion.
+    pub fn to_vehicle_quat(&self) -> UnitQuaternion<f64> {
+        self.euler().to_quat()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -353,5 +383,16 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_mounting_turns_sensor_axes_into_the_vehicle_frame() {
+        // A sensor yawed 90 degrees right: its x axis points along the vehicle's right (y).
+        let m = Mounting::new([0.0, 0.0, 90.0]);
+        let x = m.to_vehicle() * Vector3::x();
+        assert!((x - Vector3::y()).norm() < 1e-12, "{x}");
+        let m = Mounting::new([3.0, -7.0, 125.0]);
+        let q = m.to_vehicle_quat().to_rotation_matrix().into_inner();
+        assert!((q - m.to_vehicle()).norm() < 1e-12);
     }
 }

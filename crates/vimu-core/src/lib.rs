@@ -68,7 +68,7 @@ pub mod stats;
 pub mod traj;
 
 pub use align::{AlignError, attitude_from_velocity, coarse_align_increments, coarse_align_static};
-pub use attitude::Euler;
+pub use attitude::{Euler, Mounting};
 pub use curvilinear::Curvilinear;
 pub use earth::{EarthError, Geodetic};
 pub use imu::{ImuError, ImuSeries, IncrementSample, RateSample};

@@ -8,7 +8,7 @@
 //! same forms are read in `meta.toml`, scenario files and `vimu nav --config` files.
 
 use serde::{Deserialize, Deserializer};
-use vimu_core::Euler;
+use vimu_core::{Euler, Mounting};
 
 /// The named mountings of a level sensor on a forward-right-down vehicle frame.
 pub const PRESETS: [(&str, [f64; 3]); 3] = [
@@ -67,7 +67,7 @@ pub fn rpy_deg<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
 /// vectors in order: `C = C(last) ... C(first)`, each `C` the ZYX DCM of its angles.
 pub fn dcm(chain: &[[f64; 3]]) -> nalgebra::Matrix3<f64> {
     chain.iter().fold(nalgebra::Matrix3::identity(), |acc, r| {
-        Euler::from_degrees(r[0], r[1], r[2]).to_dcm() * acc
+        Mounting::new(*r).to_vehicle() * acc
     })
 }
 

@@ -18,7 +18,6 @@ use std::path::Path;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 use vimu_core::RateSample;
-use vimu_core::attitude::Euler;
 use vimu_io::{ImuRole, Sequence};
 
 use crate::config::Geometry;
@@ -52,7 +51,7 @@ pub struct PairedSequence {
 /// IMU axes to vehicle axes for a meta.toml mounting (roll, pitch, yaw of the IMU axes
 /// relative to the vehicle body frame), the convention of `vimu nav` and the simulator.
 fn mounting(rpy_deg: [f64; 3]) -> Matrix3<f64> {
-    Euler::from_degrees(rpy_deg[0], rpy_deg[1], rpy_deg[2]).to_dcm()
+    vimu_core::Mounting::new(rpy_deg).to_vehicle()
 }
 
 fn arm_difference(to: [f64; 3], from: [f64; 3]) -> Vector3<f64> {

@@ -315,8 +315,7 @@ impl<'m, const N: usize> Engine<'m, N> {
         }
         let qd = (phi * qc * phi.transpose() + qc) * 0.5;
         self.p = phi * self.p * phi.transpose() + qd;
-        self.state =
-            mechanize_step(&self.state, prev, cur).map_err(|e| NavError::Mechanization(e.to_string()))?;
+        self.state = mechanize_step(&self.state, prev, cur)?;
         Ok(phi)
     }
 
@@ -774,9 +773,7 @@ pub fn run_ins(imu: &[IncrementSample], init: &InitialState) -> Result<Vec<NavSa
     };
     let mut out = vec![NavSample::from_state(&init.state, None)];
     for s in &imu[start..] {
-        let st = mech
-            .update(s)
-            .map_err(|e| NavError::Mechanization(e.to_string()))?;
+        let st = mech.update(s)?;
         out.push(NavSample::from_state(st, None));
     }
     Ok(out)

@@ -56,12 +56,20 @@ pub enum NavError {
     /// Input data that cannot be used as they are.
     #[error("navigation input: {0}")]
     Input(String),
-    #[error("mechanization: {0}")]
-    Mechanization(String),
     #[error("numerical failure: {0}")]
     Numerical(String),
     #[error(transparent)]
     Graph(#[from] GraphError),
+    /// A data file or sequence folder that vimu-io refused.
+    #[error(transparent)]
+    Data(#[from] vimu_io::Error),
+    /// A sensor profile that vimu-allan refused.
+    #[error(transparent)]
+    Profile(#[from] vimu_allan::AllanError),
+    #[error("mechanization: {0}")]
+    Mech(#[from] vimu_core::MechError),
+    #[error("Earth model: {0}")]
+    Earth(#[from] vimu_core::EarthError),
     #[error("{}: {what}", path.display())]
     Io { path: PathBuf, what: String },
     #[error("{}:{line}: {what}", path.display())]

@@ -165,7 +165,7 @@ impl VehicleOptions {
 }
 
 pub(crate) fn io(e: vimu_io::Error) -> NavError {
-    NavError::Input(e.to_string())
+    NavError::Data(e)
 }
 
 /// The real geometry of an IMU whose filter was told another one.
@@ -310,7 +310,7 @@ pub fn load_profile(name: &str, profiles: &Path) -> Result<SensorProfile, NavErr
             profiles.display()
         ))
     })?;
-    SensorProfile::load(path).map_err(|e| NavError::Input(e.to_string()))
+    Ok(SensorProfile::load(path)?)
 }
 
 /// The factor-graph backend of this build.
@@ -381,8 +381,7 @@ fn truth_initial(s: &Scenario) -> Result<InitialState, NavError> {
         ),
     };
     let at_point = vimu_core::Geodetic::new(tr.lat, tr.lon, tr.h);
-    let pos =
-        vimu_core::earth::from_ned_offset(&at_point, &offset).map_err(|e| NavError::Input(e.to_string()))?;
+    let pos = vimu_core::earth::from_ned_offset(&at_point, &offset)?;
     Ok(InitialState {
         state: NavState {
             t: tr.t,

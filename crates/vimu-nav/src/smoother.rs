@@ -135,8 +135,7 @@ impl Tangent {
         self.c_et * (geodetic_to_ecef(g) - self.r0)
     }
     fn geodetic(&self, p: &Vector3<f64>) -> Result<Geodetic, NavError> {
-        ecef_to_geodetic(&(self.r0 + self.c_et.transpose() * p))
-            .map_err(|e| NavError::Numerical(e.to_string()))
+        Ok(ecef_to_geodetic(&(self.r0 + self.c_et.transpose() * p))?)
     }
     /// Rotation from the local NED frame at `g` to the tangent frame.
     fn c_nt(&self, g: &Geodetic) -> Matrix3<f64> {
@@ -488,11 +487,7 @@ fn imu_rate_output(
         };
         let mut seg = Vec::with_capacity(end - i0);
         for inc in &incs[i0..end] {
-            seg.push(
-                *mech
-                    .update(&errs.compensate(inc))
-                    .map_err(|e| NavError::Mechanization(e.to_string()))?,
-            );
+            seg.push(*mech.update(&errs.compensate(inc))?);
         }
         if e + 1 < n_ep {
             let (last, target) = (seg[seg.len() - 1], ep_states[e + 1]);
@@ -507,7 +502,7 @@ fn imu_rate_output(
                     break;
                 }
                 let a = (s.t - t0) / (t1 - t0);
-                s.pos = from_ned_offset(&s.pos, &(dp * a)).map_err(|e| NavError::Numerical(e.to_string()))?;
+                s.pos = from_ned_offset(&s.pos, &(dp * a))?;
                 s.vel_ned += dv * a;
                 s.att = quat_from_rotvec(&(dphi * a)) * s.att;
             }

@@ -21,8 +21,7 @@ use serde::{Deserialize, Serialize};
 use vimu_io::GnssStatus;
 
 /// What the antenna sees along a stretch of route; decides GNSS quality there.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, PartialOrd, Ord)]
-#[serde(rename_all = "snake_case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Scene {
     /// Open sky: RTK fixed, centimetre errors.
     OpenSky,
@@ -36,17 +35,13 @@ pub enum Scene {
     Tunnel,
 }
 
-impl Scene {
-    pub fn name(self) -> &'static str {
-        match self {
-            Scene::OpenSky => "open_sky",
-            Scene::Urban => "urban",
-            Scene::Trees => "trees",
-            Scene::Elevated => "elevated",
-            Scene::Tunnel => "tunnel",
-        }
-    }
-}
+vimu_core::choices!(Scene {
+    OpenSky => "open_sky",
+    Urban => "urban",
+    Trees => "trees",
+    Elevated => "elevated",
+    Tunnel => "tunnel",
+});
 
 /// GNSS quality in one scene. σ are 1σ per horizontal axis and vertical, m.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -21,7 +21,6 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
-use vimu_core::Euler;
 use vimu_core::attitude::{quat_from_rotvec, rotvec_from_quat};
 use vimu_io::lidar::{LidarReturn, LidarWriter, beam_direction};
 
@@ -142,8 +141,7 @@ impl LidarSpec {
 
     /// LiDAR frame to vehicle body frame.
     pub fn c_body_lidar(&self) -> Matrix3<f64> {
-        let [r, p, y] = self.mounting_rpy_deg;
-        Euler::from_degrees(r, p, y).to_dcm()
+        vimu_core::Mounting::new(self.mounting_rpy_deg).to_vehicle()
     }
 
     /// Site pose in the MuJoCo body frame (`pos`, `quat` attributes).

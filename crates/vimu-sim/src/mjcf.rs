@@ -14,7 +14,6 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 use std::fmt::Write;
-use vimu_core::Euler;
 
 use crate::scenario::{MountSpec, SensorSpec};
 
@@ -31,8 +30,7 @@ pub fn imu_site(role: &str) -> String {
 fn mount_xml(out: &mut String, role: &str, spec: &SensorSpec) {
     let f = flip();
     let p = f * Vector3::from(spec.lever_arm_m);
-    let [r, pi, y] = spec.mounting_rpy_deg;
-    let c = Euler::from_degrees(r, pi, y).to_dcm();
+    let c = vimu_core::Mounting::new(spec.mounting_rpy_deg).to_vehicle();
     let q = UnitQuaternion::from_matrix(&(f * c * f));
     let q = q.quaternion();
     let site = imu_site(role);

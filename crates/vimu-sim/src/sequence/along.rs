@@ -41,7 +41,7 @@ fn site(
     lever: [f64; 3],
     mounting_rpy_deg: [f64; 3],
 ) -> Result<SplineTrajectory, SimError> {
-    let mount = Euler::from_degrees(mounting_rpy_deg[0], mounting_rpy_deg[1], mounting_rpy_deg[2]).to_quat();
+    let mount = vimu_core::Mounting::new(mounting_rpy_deg).to_vehicle_quat();
     let samples = given
         .iter()
         .map(|g| {
