@@ -184,20 +184,38 @@ impl Figure {
         (self.panel_size.0 * self.cols as u32, self.panel_size.1 * rows)
     }
 
-    /// Writes `<stem>.png` and `<stem>.svg` (each through a temporary file renamed into place)
-    /// and returns both paths.
+    /// Writes `<stem>.png` and `<stem>.svg` (each drawn in memory and written atomically by
+    /// vimu-io) and returns both paths.
     pub fn save(&self, stem: &Path) -> Result<(PathBuf, PathBuf), ReportError> {
         ensure_font()?;
         let png = stem.with_extension("png");
         let svg = stem.with_extension("svg");
-        let tmp_png = stem.with_extension("tmp.png");
-        let tmp_svg = stem.with_extension("tmp.svg");
-        let size = self.size();
-        self.render(BitMapBackend::new(&tmp_png, size).into_drawing_area(), &png)?;
-        self.render(SVGBackend::new(&tmp_svg, size).into_drawing_area(), &svg)?;
-        for (tmp, fin) in [(&tmp_png, &png), (&tmp_svg, &svg)] {
-            std::fs::rename(tmp, fin).map_err(|e| ReportError::Io {
-                path: fin.display().to_string(),
+        let (w, h) = self.size();
+        let mut rgb = vec![0u8; 3 * w as usize * h as usize];
+        self.render(
+            BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area(),
+            &png,
+        )?;
+        let mut svg_text = String::new();
+        self.render(
+            SVGBackend::with_string(&mut svg_text, (w, h)).into_drawing_area(),
+            &svg,
+        )?;
+        let mut png_bytes = Vec::new();
+        image::ImageEncoder::write_image(
+            image::codecs::png::PngEncoder::new(&mut png_bytes),
+            &rgb,
+            w,
+            h,
+            image::ColorType::Rgb8,
+        )
+        .map_err(|e| ReportError::Draw {
+            path: png.display().to_string(),
+            msg: e.to_string(),
+        })?;
+        for (path, bytes) in [(&png, png_bytes.as_slice()), (&svg, svg_text.as_bytes())] {
+            vimu_io::text::write_atomic(path, bytes).map_err(|e| ReportError::Io {
+                path: path.display().to_string(),
                 msg: e.to_string(),
             })?;
         }
