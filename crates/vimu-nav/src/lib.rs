@@ -12,7 +12,6 @@
 //!   GTSAM 4.3 ([`gtsam`], the `gtsam` feature: pyo3 and the embedded CPython, on by default).
 //! * [`metrics`]: E/N/U and yaw/pitch/roll errors against truth, RMS / MAX / CEP95, the
 //!   improvement on the norm of three per-axis values (Table IV), CDFs, outage errors.
-//! * [`plot`]: small self-written SVG line charts.
 //! * [`solution`]: the solution at the IMU rate and its `solution.csv`.
 //! * [`sim`]: simulated sequences from vimu-core's analytic trajectories, exact ideal
 //!   increments and vimu-allan error synthesis, for tests and benchmarks.
@@ -27,7 +26,6 @@ pub mod input;
 pub mod job;
 pub mod metrics;
 pub mod pipeline;
-pub mod plot;
 pub mod recording;
 pub mod sim;
 pub mod smoother;
@@ -70,6 +68,8 @@ pub enum NavError {
     Mech(#[from] vimu_core::MechError),
     #[error("Earth model: {0}")]
     Earth(#[from] vimu_core::EarthError),
+    #[error(transparent)]
+    Figure(#[from] vimu_report::ReportError),
     #[error("{}: {what}", path.display())]
     Io { path: PathBuf, what: String },
     #[error("{}:{line}: {what}", path.display())]

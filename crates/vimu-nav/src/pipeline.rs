@@ -20,7 +20,7 @@ use crate::input::{
     InitialState, InputConfig, align_moving, mounting_dcm, outage_windows, prepare, to_vehicle_frame,
 };
 use crate::metrics::{ErrorSeries, Stats, Table, as_truth, compare, outage_errors, shift_point};
-use crate::plot::{Series, cdf_points, line_chart};
+use vimu_report::{Figure, Panel, Series};
 use crate::smoother::{EarthHandling, SmootherConfig, run_smoother};
 use crate::solution::{NavSample, write_solution};
 use crate::{EkfConfig, ImuStochastic, NavError, SolveMode, run_ekf, run_ins};
@@ -493,7 +493,7 @@ pub fn write_outputs(
         write(&out.join("outages.csv"), &csv)?;
     }
     let origin = r.init.state.pos;
-    let mut traj = vec![Series::new(
+    let mut traj = vec![Series::line(
         "solution",
         r.solution
             .iter()
@@ -511,9 +511,9 @@ pub fn write_outputs(
             (d.x, d.y)
         })
         .collect();
-    traj.push(Series::new("GNSS", fixes));
+    traj.push(Series::scatter("GNSS", fixes));
     if let Some(t) = &s.truth {
-        traj.push(Series::new(
+        traj.push(Series::line(
             "truth",
             t.iter()
                 .map(|x| {
@@ -524,10 +524,9 @@ pub fn write_outputs(
                 .collect(),
         ));
     }
-    write(
-        &out.join("trajectory.svg"),
-        &line_chart("Trajectory", "east (m)", "north (m)", &traj, true),
-    )?;
+    let panel = Panel::new("Trajectory", "east (m)", "north (m)").equal_axes();
+    let panel = traj.into_iter().fold(panel, |p, s| p.with(s.thinned(MAX_POINTS)));
+    Figure::single(panel).save(&out.join("trajectory"))?;
     let mut m = serde_json::json!({});
     for (k, v) in manifest {
         m[*k] = serde_json::json!(v);
@@ -545,14 +544,19 @@ pub fn write_outputs(
     write(&out.join("run.json"), &format!("{m:#}\n"))
 }
 
+/// Points per line of a plot: an hour at the IMU rate stays a small file.
+const MAX_POINTS: usize = 4000;
+
 /// ENU and attitude error plots over time and their CDFs for several solutions.
 pub fn write_error_plots(out: &Path, series: &[(String, ErrorSeries)], t0: f64) -> Result<(), NavError> {
     let names = ["E", "N", "U", "yaw", "pitch", "roll"];
-    for (file, axes, unit) in [
-        ("errors_enu.svg", 0..3, "m"),
-        ("errors_attitude.svg", 3..6, "deg"),
-    ] {
-        let mut lines = Vec::new();
+    for (file, axes, unit) in [("errors_enu", 0..3, "m"), ("errors_attitude", 3..6, "deg")] {
+        let title = if unit == "m" {
+            "Position error (ENU)"
+        } else {
+            "Attitude error"
+        };
+        let mut panel = Panel::new(title, "time (s)", format!("error ({unit})"));
         for (name, e) in series {
             for a in axes.clone() {
                 let label = if series.len() == 1 {
@@ -560,58 +564,23 @@ pub fn write_error_plots(out: &Path, series: &[(String, ErrorSeries)], t0: f64) 
                 } else {
                     format!("{name} {}", names[a])
                 };
-                lines.push(Series::new(
-                    label,
-                    e.t.iter().zip(&e.err).map(|(t, v)| (t - t0, v[a])).collect(),
-                ));
+                let points = e.t.iter().zip(&e.err).map(|(t, v)| (t - t0, v[a])).collect();
+                panel = panel.with(Series::line(label, points).thinned(MAX_POINTS));
             }
         }
-        let title = if unit == "m" {
-            "Position error (ENU)"
-        } else {
-            "Attitude error"
-        };
-        write(
-            &out.join(file),
-            &line_chart(title, "time (s)", &format!("error ({unit})"), &lines, false),
-        )?;
+        Figure::single(panel).save(&out.join(file))?;
     }
-    let cdf = |f: &dyn Fn(&ErrorSeries) -> Vec<f64>| -> Vec<Series> {
-        series
-            .iter()
-            .map(|(n, e)| Series::new(n.clone(), cdf_points(&f(e))))
-            .collect()
+    let cdf = |file: &str, title: &str, unit: &str, f: &dyn Fn(&ErrorSeries) -> Vec<f64>| {
+        let panel = series.iter().fold(
+            Panel::new(title, format!("error ({unit})"), "fraction"),
+            |p, (n, e)| p.with(Series::line(n.clone(), vimu_report::cdf(&f(e))).thinned(MAX_POINTS)),
+        );
+        Figure::single(panel).save(&out.join(file)).map(|_| ())
     };
-    write(
-        &out.join("cdf_horizontal.svg"),
-        &line_chart(
-            "CDF of horizontal position error",
-            "error (m)",
-            "fraction",
-            &cdf(&|e| e.sorted_horizontal()),
-            false,
-        ),
-    )?;
-    write(
-        &out.join("cdf_vertical.svg"),
-        &line_chart(
-            "CDF of vertical position error",
-            "error (m)",
-            "fraction",
-            &cdf(&|e| e.sorted_abs(2)),
-            false,
-        ),
-    )?;
-    write(
-        &out.join("cdf_yaw.svg"),
-        &line_chart(
-            "CDF of yaw error",
-            "error (deg)",
-            "fraction",
-            &cdf(&|e| e.sorted_abs(3)),
-            false,
-        ),
-    )
+    cdf("cdf_horizontal", "CDF of horizontal position error", "m", &|e| e.sorted_horizontal())?;
+    cdf("cdf_vertical", "CDF of vertical position error", "m", &|e| e.sorted_abs(2))?;
+    cdf("cdf_yaw", "CDF of yaw error", "deg", &|e| e.sorted_abs(3))?;
+    Ok(())
 }
 
 /// A note when the solutions were scored over different truth epochs (their statistics then do

@@ -74,6 +74,20 @@ impl Series {
         self.colour = Some(i);
         self
     }
+    /// At most `max` points, evenly picked, the last kept (an hour at the IMU rate stays a
+    /// small file and draws in a moment).
+    pub fn thinned(mut self, max: usize) -> Self {
+        let n = self.points.len();
+        if max >= 2 && n > max {
+            let step = n.div_ceil(max - 1);
+            let last = self.points[n - 1];
+            self.points = self.points.iter().step_by(step).copied().collect();
+            if self.points.last() != Some(&last) {
+                self.points.push(last);
+            }
+        }
+        self
+    }
 }
 
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -83,6 +97,8 @@ pub struct Panel {
     pub y_label: String,
     pub log_x: bool,
     pub log_y: bool,
+    /// One unit on the x axis as long as on the y axis (maps, trajectories).
+    pub equal_axes: bool,
     pub series: Vec<Series>,
 }
 
@@ -98,6 +114,10 @@ impl Panel {
     pub fn log_log(mut self) -> Self {
         self.log_x = true;
         self.log_y = true;
+        self
+    }
+    pub fn equal_axes(mut self) -> Self {
+        self.equal_axes = true;
         self
     }
     pub fn with(mut self, s: Series) -> Self {
@@ -263,11 +283,29 @@ fn axis_label(v: f64, log: bool) -> String {
     }
 }
 
+/// Widens the shorter of two ranges about its centre so that both have the scale of a plot
+/// area `w` × `h` pixels.
+fn equalize((x0, x1): (f64, f64), (y0, y1): (f64, f64), w: f64, h: f64) -> ((f64, f64), (f64, f64)) {
+    let (sx, sy) = ((x1 - x0) / w.max(1.0), (y1 - y0) / h.max(1.0));
+    let s = sx.max(sy);
+    let around = |lo: f64, hi: f64, px: f64| {
+        let c = 0.5 * (lo + hi);
+        (c - 0.5 * s * px, c + 0.5 * s * px)
+    };
+    (around(x0, x1, w), around(y0, y1, h))
+}
+
 fn draw_panel<DB: DrawingBackend>(
     panel: &Panel,
     area: &DrawingArea<DB, Shift>,
 ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    let ((x0, x1), (y0, y1)) = panel.bounds();
+    let ((mut x0, mut x1), (mut y0, mut y1)) = panel.bounds();
+    if panel.equal_axes {
+        // The plot area: the panel less the margins, the label areas and the caption.
+        let (w, h) = area.dim_in_pixel();
+        let (pw, ph) = (w as f64 - 2.0 * 10.0 - 70.0, h as f64 - 2.0 * 10.0 - 40.0 - 30.0);
+        ((x0, x1), (y0, y1)) = equalize((x0, x1), (y0, y1), pw, ph);
+    }
     let mut chart = ChartBuilder::on(area)
         .caption(&panel.title, ("sans-serif", 20))
         .margin(10)
@@ -376,5 +414,23 @@ mod tests {
         if std::env::var_os("VIMU_KEEP_FIGURES").is_none() {
             std::fs::remove_dir_all(&dir).unwrap();
         }
+    }
+
+    #[test]
+    fn thinning_keeps_the_ends_and_at_most_the_asked_count() {
+        let pts: Vec<(f64, f64)> = (0..10_001).map(|i| (i as f64, 0.0)).collect();
+        let s = Series::line("x", pts).thinned(4000);
+        assert!(s.points.len() <= 4000, "{}", s.points.len());
+        assert_eq!(s.points.first(), Some(&(0.0, 0.0)));
+        assert_eq!(s.points.last(), Some(&(10_000.0, 0.0)));
+        let short = Series::line("x", vec![(0.0, 1.0), (1.0, 2.0)]).thinned(4000);
+        assert_eq!(short.points.len(), 2);
+    }
+
+    #[test]
+    fn equal_axes_give_both_the_same_scale_about_the_same_centres() {
+        let ((x0, x1), (y0, y1)) = super::equalize((0.0, 100.0), (0.0, 10.0), 800.0, 400.0);
+        assert!(((x1 - x0) / 800.0 - (y1 - y0) / 400.0).abs() < 1e-12);
+        assert!((x0, x1) == (0.0, 100.0) && ((y0 + y1) / 2.0 - 5.0).abs() < 1e-12);
     }
 }
