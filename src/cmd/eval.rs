@@ -29,7 +29,7 @@ pub struct ImuArgs {
     /// Virtual IMU file written by `vimu generate`.
     #[arg(long = "virtual")]
     virtual_file: PathBuf,
-    /// Output folder: imu_rmse.json, imu_rmse.md, window.svg, allan.svg.
+    /// Output folder: imu_rmse.json, imu_rmse.md, errors_1s.csv, window and allan figures (PNG, SVG).
     #[arg(long)]
     out: PathBuf,
     /// Start of the plotted window, s from the first sample (default: the middle).

@@ -17,6 +17,8 @@ pub enum ModelError {
     Io(#[from] vimu_io::Error),
     #[error(transparent)]
     Allan(#[from] vimu_allan::AllanError),
+    #[error(transparent)]
+    Figure(#[from] vimu_report::ReportError),
     #[cfg(feature = "torch")]
     #[error("libtorch: {0}")]
     Torch(#[from] tch::TchError),

@@ -12,6 +12,7 @@ use vimu_allan::{AllanOptions, allan_deviation};
 use crate::config::Geometry;
 use crate::data::{self, AXES, PairedSequence};
 use crate::error::{ModelError, Result};
+use vimu_report::{Figure, Panel, Series};
 
 /// One row of the table (rad/s or m/s²).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -129,137 +130,6 @@ pub fn markdown(t: &BTreeMap<String, AxisRmse>) -> String {
     s
 }
 
-/// One line of a panel.
-pub struct Line<'a> {
-    pub name: &'a str,
-    pub color: &'a str,
-    pub x: Vec<f64>,
-    pub y: Vec<f64>,
-}
-
-pub struct Panel<'a> {
-    pub title: String,
-    pub lines: Vec<Line<'a>>,
-    pub log: bool,
-}
-
-/// A grid of line panels (3 columns) as a standalone SVG.
-pub fn svg_panels(title: &str, panels: &[Panel], xlabel: &str) -> String {
-    let (pw, ph, m) = (360.0, 220.0, 48.0);
-    let cols = 3usize;
-    let rows = panels.len().div_ceil(cols);
-    let (w, h) = (cols as f64 * pw, rows as f64 * ph + 40.0);
-    let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"11\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<text x=\"{}\" y=\"20\" text-anchor=\"middle\" font-size=\"14\">{title}</text>\n",
-        w / 2.0
-    );
-    for (i, p) in panels.iter().enumerate() {
-        let (ox, oy) = ((i % cols) as f64 * pw, 40.0 + (i / cols) as f64 * ph);
-        let tf = |v: f64| if p.log { v.max(1e-300).log10() } else { v };
-        let pts: Vec<(f64, f64)> = p
-            .lines
-            .iter()
-            .flat_map(|l| l.x.iter().zip(&l.y).map(|(&a, &b)| (tf(a), tf(b))))
-            .filter(|(a, b)| a.is_finite() && b.is_finite())
-            .collect();
-        if pts.is_empty() {
-            continue;
-        }
-        let (x0, x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
-            (a.0.min(p.0), a.1.max(p.0))
-        });
-        let (y0, y1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
-            (a.0.min(p.1), a.1.max(p.1))
-        });
-        let (x1, y1) = (
-            if x1 > x0 { x1 } else { x0 + 1.0 },
-            if y1 > y0 { y1 } else { y0 + 1.0 },
-        );
-        let sx = |v: f64| ox + m + (v - x0) / (x1 - x0) * (pw - 1.5 * m);
-        let sy = |v: f64| oy + ph - m + (y0 - v) / (y1 - y0) * (ph - 1.7 * m);
-        let _ = writeln!(
-            s,
-            "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#888\"/>",
-            sx(x0),
-            sy(y1),
-            sx(x1) - sx(x0),
-            sy(y0) - sy(y1)
-        );
-        let _ = writeln!(
-            s,
-            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>",
-            ox + pw / 2.0,
-            oy + 14.0,
-            p.title
-        );
-        let lab = |v: f64| {
-            if p.log {
-                format!("1e{v:.1}")
-            } else {
-                format!("{v:.3e}")
-            }
-        };
-        let _ = writeln!(
-            s,
-            "<text x=\"{}\" y=\"{}\" font-size=\"9\">{}</text>",
-            ox + 2.0,
-            sy(y1) + 4.0,
-            lab(y1)
-        );
-        let _ = writeln!(
-            s,
-            "<text x=\"{}\" y=\"{}\" font-size=\"9\">{}</text>",
-            ox + 2.0,
-            sy(y0),
-            lab(y0)
-        );
-        let _ = writeln!(
-            s,
-            "<text x=\"{}\" y=\"{}\" font-size=\"9\">{}</text>",
-            sx(x0),
-            sy(y0) + 14.0,
-            lab(x0)
-        );
-        let _ = writeln!(
-            s,
-            "<text x=\"{}\" y=\"{}\" font-size=\"9\" text-anchor=\"end\">{} {xlabel}</text>",
-            sx(x1),
-            sy(y0) + 14.0,
-            lab(x1)
-        );
-        for (j, l) in p.lines.iter().enumerate() {
-            let mut d = String::new();
-            for (a, b) in l.x.iter().zip(&l.y) {
-                let (a, b) = (tf(*a), tf(*b));
-                if a.is_finite() && b.is_finite() {
-                    let _ = write!(
-                        d,
-                        "{}{:.1},{:.1} ",
-                        if d.is_empty() { "M" } else { "L" },
-                        sx(a),
-                        sy(b)
-                    );
-                }
-            }
-            let _ = writeln!(
-                s,
-                "<path d=\"{d}\" fill=\"none\" stroke=\"{}\" stroke-width=\"1.2\"/>",
-                l.color
-            );
-            let _ = writeln!(
-                s,
-                "<text x=\"{}\" y=\"{}\" fill=\"{}\" font-size=\"9\">{}</text>",
-                sx(x0) + 4.0 + 60.0 * j as f64,
-                sy(y1) + 11.0,
-                l.color,
-                l.name
-            );
-        }
-    }
-    s.push_str("</svg>\n");
-    s
-}
-
 /// What [`eval_imu`] wrote.
 #[derive(Clone, Debug)]
 pub struct EvalReport {
@@ -270,7 +140,8 @@ pub struct EvalReport {
 
 /// Compares the virtual IMU file with the sequence's low-cost and reference IMUs at the
 /// low-cost stamps, the reference seen from `geometry` (the one the model was trained with);
-/// writes `imu_rmse.json`, `imu_rmse.md`, `window.svg`, `allan.svg` to `out`. The raw data are
+/// writes `imu_rmse.json`, `imu_rmse.md`, `errors_1s.csv` and the `window` and `allan` figures
+/// (PNG and SVG) to `out`. The raw data are
 /// also compared with the reference in both geometries (`raw_sensor_only`, `raw_as_recorded`).
 /// The plotted window starts `window_start` s after the first stamp (default: the middle)
 /// and lasts `window_length` s.
@@ -346,23 +217,13 @@ pub fn eval_imu(
     // Fig. 3: a short window.
     let dt = data::median_dt(&times);
     let ws = window_start.unwrap_or((times[times.len() - 1] - times[0]) / 2.0);
-    put(
-        "window.svg",
-        svg_panels(
-            &format!("{}: raw, virtual and reference IMU", pair.name),
-            &window_panels(&times, [&raw, &virt, &reference], dt, ws, window_length),
-            "s",
-        ),
-    )?;
+    let window = window_panels(&times, [&raw, &virt, &reference], dt, ws, window_length);
+    let (png, svg) = Figure::grid(window, 3).save(&out.join("window"))?;
+    files.extend([png, svg]);
     // Allan deviation of each axis.
-    put(
-        "allan.svg",
-        svg_panels(
-            &format!("{}: overlapping Allan deviation", pair.name),
-            &allan_panels([&raw, &virt, &reference], 1.0 / dt),
-            "tau s",
-        ),
-    )?;
+    let allan = allan_panels([&raw, &virt, &reference], 1.0 / dt);
+    let (png, svg) = Figure::grid(allan, 3).save(&out.join("allan"))?;
+    files.extend([png, svg]);
     Ok(EvalReport {
         table: t,
         samples: times.len(),
@@ -402,70 +263,50 @@ fn errors_1s_csv(
     csv
 }
 
+/// The raw, virtual and reference streams: their names and palette slots (red, amber, green).
+const STREAMS: [(&str, usize); 3] = [("raw", 0), ("virtual", 2), ("reference", 1)];
+
 /// The six panels of Fig. 3: raw, virtual and reference over `wl` s from `ws` s.
-fn window_panels(times: &[f64], rows: [&[[f64; 6]]; 3], dt: f64, ws: f64, wl: f64) -> Vec<Panel<'static>> {
-    let [raw, virt, reference] = rows;
+fn window_panels(times: &[f64], rows: [&[[f64; 6]]; 3], dt: f64, ws: f64, wl: f64) -> Vec<Panel> {
     let k0 = ((ws / dt).max(0.0) as usize).min(times.len() - 1);
     let k1 = (k0 + (wl / dt).ceil().max(2.0) as usize).min(times.len());
-    let tx: Vec<f64> = times[k0..k1].iter().map(|t| t - times[0]).collect();
-    let col = |rows: &[[f64; 6]], c: usize| rows[k0..k1].iter().map(|r| r[c]).collect::<Vec<_>>();
     (0..6)
-        .map(|c| Panel {
-            title: format!("{} ({})", AXES[c], if c < 3 { "rad/s" } else { "m/s²" }),
-            log: false,
-            lines: vec![
-                Line {
-                    name: "raw",
-                    color: "#d62728",
-                    x: tx.clone(),
-                    y: col(raw, c),
-                },
-                Line {
-                    name: "virtual",
-                    color: "#e6a817",
-                    x: tx.clone(),
-                    y: col(virt, c),
-                },
-                Line {
-                    name: "reference",
-                    color: "#2ca02c",
-                    x: tx.clone(),
-                    y: col(reference, c),
-                },
-            ],
+        .map(|c| {
+            let unit = if c < 3 { "rad/s" } else { "m/s²" };
+            let panel = Panel::new(AXES[c], "time (s)", unit);
+            STREAMS
+                .iter()
+                .zip(rows)
+                .fold(panel, |p, (&(name, colour), rows)| {
+                    let pts = (k0..k1).map(|k| (times[k] - times[0], rows[k][c])).collect();
+                    p.with(Series::line(name, pts).with_colour(colour))
+                })
         })
         .collect()
 }
 
 /// The Allan deviation of each axis for raw, virtual and reference.
-fn allan_panels(rows: [&[[f64; 6]]; 3], rate: f64) -> Vec<Panel<'static>> {
-    let [raw, virt, reference] = rows;
+fn allan_panels(rows: [&[[f64; 6]]; 3], rate: f64) -> Vec<Panel> {
     let opts = AllanOptions::default();
-    let mut panels = Vec::new();
-    for c in 0..6 {
-        let mut lines = Vec::new();
-        for (name, color, rows) in [
-            ("raw", "#d62728", raw),
-            ("virtual", "#e6a817", virt),
-            ("reference", "#2ca02c", reference),
-        ] {
-            let y: Vec<f64> = rows.iter().map(|r| r[c]).collect();
-            if let Ok(curve) = allan_deviation(&y, rate, &opts) {
-                lines.push(Line {
-                    name,
-                    color,
-                    x: curve.taus(),
-                    y: curve.adevs(),
-                });
-            }
-        }
-        panels.push(Panel {
-            title: format!("{} Allan deviation", AXES[c]),
-            log: true,
-            lines,
-        });
-    }
-    panels
+    (0..6)
+        .map(|c| {
+            let unit = if c < 3 { "rad/s" } else { "m/s²" };
+            let panel = Panel::new(format!("{} Allan deviation", AXES[c]), "τ (s)", unit).log_log();
+            STREAMS
+                .iter()
+                .zip(rows)
+                .fold(panel, |p, (&(name, colour), rows)| {
+                    let y: Vec<f64> = rows.iter().map(|r| r[c]).collect();
+                    match allan_deviation(&y, rate, &opts) {
+                        Ok(curve) => {
+                            let pts = curve.taus().into_iter().zip(curve.adevs()).collect();
+                            p.with(Series::line(name, pts).with_colour(colour))
+                        }
+                        Err(_) => p,
+                    }
+                })
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -20,10 +20,10 @@ use crate::input::{
     InitialState, InputConfig, align_moving, mounting_dcm, outage_windows, prepare, to_vehicle_frame,
 };
 use crate::metrics::{ErrorSeries, Stats, Table, as_truth, compare, outage_errors, shift_point};
-use vimu_report::{Figure, Panel, Series};
 use crate::smoother::{EarthHandling, SmootherConfig, run_smoother};
 use crate::solution::{NavSample, write_solution};
 use crate::{EkfConfig, ImuStochastic, NavError, SolveMode, run_ekf, run_ins};
+use vimu_report::{Figure, Panel, Series};
 
 /// Which solver.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -577,8 +577,12 @@ pub fn write_error_plots(out: &Path, series: &[(String, ErrorSeries)], t0: f64) 
         );
         Figure::single(panel).save(&out.join(file)).map(|_| ())
     };
-    cdf("cdf_horizontal", "CDF of horizontal position error", "m", &|e| e.sorted_horizontal())?;
-    cdf("cdf_vertical", "CDF of vertical position error", "m", &|e| e.sorted_abs(2))?;
+    cdf("cdf_horizontal", "CDF of horizontal position error", "m", &|e| {
+        e.sorted_horizontal()
+    })?;
+    cdf("cdf_vertical", "CDF of vertical position error", "m", &|e| {
+        e.sorted_abs(2)
+    })?;
     cdf("cdf_yaw", "CDF of yaw error", "deg", &|e| e.sorted_abs(3))?;
     Ok(())
 }
