@@ -55,7 +55,7 @@ pub enum AccUnit {
 }
 
 /// Allan deviation of a static recording, noise-term fit (Q, N, B, K, R), and exports:
-/// allan.csv, noise.toml (sensor profile), imu.yaml (Kalibr), allan.svg, summary.txt.
+/// allan.csv, noise.toml (sensor profile), imu.yaml (Kalibr), allan.png and allan.svg, summary.txt.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// CSV file (optionally gzip-compressed) with a time column and six IMU columns.

@@ -34,6 +34,8 @@ pub enum AllanError {
     /// A file that vimu-io could not read (missing, broken gzip, not text).
     #[error(transparent)]
     Input(#[from] vimu_io::Error),
+    #[error(transparent)]
+    Figure(#[from] vimu_report::ReportError),
     /// The noise fit has too few usable points.
     #[error("noise fit needs at least {need} Allan points with degrees of freedom, got {got}")]
     FitTooFewPoints { got: usize, need: usize },

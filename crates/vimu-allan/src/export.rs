@@ -7,14 +7,14 @@ use crate::analysis::Analysis;
 use crate::error::{AllanError, Result};
 
 impl Analysis {
-    /// Log-log plot (SVG): measured points with confidence bars, the fitted curve and each
-    /// fitted term, one panel per triad.
-    pub fn svg(&self) -> String {
-        crate::plot::svg(self)
+    /// Log-log plot: measured points with confidence bars, the fitted curve and each fitted
+    /// term (dashed), one panel per triad.
+    pub fn figure(&self) -> vimu_report::Figure {
+        crate::plot::figure(self)
     }
 
-    /// Write `allan.csv`, `noise.toml`, `imu.yaml`, `allan.svg` and `summary.txt` into `dir`
-    /// (created if needed; each file written to a temporary name, then renamed).
+    /// Write `allan.csv`, `noise.toml`, `imu.yaml`, `allan.png`, `allan.svg` and `summary.txt`
+    /// into `dir` (created if needed; each file written to a temporary name, then renamed).
     pub fn write_all(
         &self,
         dir: &Path,
@@ -30,7 +30,6 @@ impl Analysis {
             ("allan.csv", self.allan_csv()),
             ("noise.toml", toml),
             ("imu.yaml", self.kalibr_yaml(topic)),
-            ("allan.svg", self.svg()),
             ("summary.txt", self.summary()),
         ];
         let mut out = Vec::new();
@@ -39,6 +38,8 @@ impl Analysis {
             vimu_io::text::write_atomic(&p, text.as_bytes())?;
             out.push(p);
         }
+        let (png, svg) = self.figure().save(&dir.join("allan"))?;
+        out.extend([png, svg]);
         Ok(out)
     }
 }

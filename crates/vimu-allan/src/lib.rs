@@ -9,7 +9,7 @@
 //!   octave or log-spaced τ grids; [`ci`]: EDF and χ² confidence intervals.
 //! - [`fit`]: [`fit_noise`] (weighted NNLS of Q, N, B, K, R with uncertainties), [`slope_reading`].
 //! - [`csvio`]: [`read_imu_csv`]; [`analysis`]: [`analyze`] and the exports (`allan.csv`,
-//!   `noise.toml`, Kalibr `imu.yaml`, SVG plot); [`cli`]: the `vimu allan` command.
+//!   `noise.toml`, Kalibr `imu.yaml`, the plot through vimu-report); [`cli`]: the `vimu allan` command.
 
 pub mod analysis;
 pub mod avar;

@@ -63,7 +63,7 @@ fn exports_are_consistent() {
     let files = a
         .write_all(&dir, "ADIS16405 test", "imu2 first 200k", "/imu0")
         .unwrap();
-    assert_eq!(files.len(), 5);
+    assert_eq!(files.len(), 6);
     // noise.toml is a valid profile whose terms are the fit's.
     let p = SensorProfile::load(dir.join("noise.toml")).unwrap();
     let g = p.gyro.noise.si();

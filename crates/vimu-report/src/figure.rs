@@ -45,6 +45,11 @@ pub struct Series {
     pub scatter: bool,
     /// Palette slot; by default the series' position in its panel.
     pub colour: Option<usize>,
+    /// A vertical bar `(low, high)` at each point (confidence intervals), or none.
+    pub bars: Vec<(f64, f64)>,
+    /// A thin dashed line (a model's terms beside the model): it does not widen the panel's
+    /// axes, and only its part inside them is drawn.
+    pub dashed: bool,
 }
 
 impl Series {
@@ -55,6 +60,8 @@ impl Series {
             markers: false,
             scatter: false,
             colour: None,
+            bars: Vec::new(),
+            dashed: false,
         }
     }
     /// Dots without a line.
@@ -63,6 +70,15 @@ impl Series {
             scatter: true,
             ..Series::line(label, points)
         }
+    }
+    /// Points with a vertical bar `(low, high)` each (one per point).
+    pub fn with_bars(mut self, bars: Vec<(f64, f64)>) -> Self {
+        self.bars = bars;
+        self
+    }
+    pub fn dashed(mut self) -> Self {
+        self.dashed = true;
+        self
     }
     pub fn with_markers(mut self) -> Self {
         self.markers = true;
@@ -137,10 +153,25 @@ impl Panel {
             .collect()
     }
 
+    /// The bars as drawn: `(x, low, high)` on the panel's axes, clipped to what a log axis
+    /// can show.
+    fn drawn_bars(&self, s: &Series) -> Vec<(f64, f64, f64)> {
+        let map = |v: f64, log: bool| if log { v.log10() } else { v };
+        s.points
+            .iter()
+            .zip(&s.bars)
+            .filter(|((x, _), (lo, hi))| {
+                (!self.log_x || *x > 0.0) && (!self.log_y || (*lo > 0.0 && *hi > 0.0))
+            })
+            .map(|(&(x, _), &(lo, hi))| (map(x, self.log_x), map(lo, self.log_y), map(hi, self.log_y)))
+            .filter(|(x, lo, hi)| x.is_finite() && lo.is_finite() && hi.is_finite())
+            .collect()
+    }
+
     fn bounds(&self) -> ((f64, f64), (f64, f64)) {
         let mut xb = (f64::INFINITY, f64::NEG_INFINITY);
         let mut yb = xb;
-        for s in &self.series {
+        for s in self.series.iter().filter(|s| !s.dashed) {
             for (x, y) in self.drawn(s) {
                 xb = (xb.0.min(x), xb.1.max(x));
                 yb = (yb.0.min(y), yb.1.max(y));
@@ -323,18 +354,41 @@ fn draw_panel<DB: DrawingBackend>(
         .draw()?;
     for (i, s) in panel.series.iter().enumerate() {
         let color = PALETTE[s.colour.unwrap_or(i) % PALETTE.len()];
-        let pts = panel.drawn(s);
-        if s.scatter {
-            chart
-                .draw_series(pts.iter().map(|&p| Circle::new(p, 1, color.filled())))?
-                .label(s.label.as_str())
-                .legend(move |(x, y)| Circle::new((x + 9, y), 4, color.filled()));
-            continue;
+        let mut pts = panel.drawn(s);
+        if s.dashed {
+            pts.retain(|&(x, y)| (x0..=x1).contains(&x) && (y0..=y1).contains(&y));
         }
-        chart
-            .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))?
-            .label(s.label.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)));
+        if !s.bars.is_empty() {
+            chart.draw_series(panel.drawn_bars(s).into_iter().map(|(x, lo, hi)| {
+                PathElement::new(vec![(x, lo.max(y0)), (x, hi.min(y1))], color.stroke_width(1))
+            }))?;
+        }
+        let drawn = if s.scatter {
+            let r = if s.bars.is_empty() { 1 } else { 3 };
+            chart.draw_series(pts.iter().map(|&p| Circle::new(p, r, color.filled())))?
+        } else if s.dashed {
+            chart.draw_series(DashedLineSeries::new(
+                pts.iter().copied(),
+                5,
+                4,
+                color.mix(0.7).stroke_width(1),
+            ))?
+        } else {
+            chart.draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))?
+        };
+        // A series without a label (a model's terms) stays out of the legend.
+        if !s.label.is_empty() {
+            let scatter = s.scatter;
+            drawn
+                .label(s.label.as_str())
+                .legend(move |(x, y)| -> DynElement<'static, DB, (i32, i32)> {
+                    if scatter {
+                        Circle::new((x + 9, y), 4, color.filled()).into_dyn()
+                    } else {
+                        PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2)).into_dyn()
+                    }
+                });
+        }
         if s.markers {
             chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
         }
