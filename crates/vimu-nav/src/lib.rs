@@ -18,6 +18,7 @@
 
 pub mod constraints;
 pub mod ekf;
+pub mod error;
 pub mod graph;
 #[cfg(feature = "gtsam")]
 pub mod gtsam;
@@ -34,6 +35,7 @@ pub mod stochastic;
 
 pub use constraints::{Constraints, Nhc, Odometer, OdometerSample, Zupt};
 pub use ekf::{EkfConfig, EkfOutput, run_ekf, run_ins};
+pub use error::NavError;
 pub use graph::{
     FactorGraphBackend, GraphEpoch, GraphError, GraphProblem, GraphSolution, ImuNoise, NavCovariance,
     SolveMode,
@@ -45,37 +47,3 @@ pub use metrics::{ErrorSeries, Stats, Table, compare, gap_closed, improvement};
 pub use smoother::{EarthHandling, SmootherConfig, SmootherOutput, run_smoother};
 pub use solution::{NavSample, SampleStd, read_solution, write_solution};
 pub use stochastic::{BiasMapping, ImuStochastic};
-
-use std::path::PathBuf;
-
-/// Errors of the navigation crate.
-#[derive(Debug, thiserror::Error)]
-pub enum NavError {
-    /// Input data that cannot be used as they are.
-    #[error("navigation input: {0}")]
-    Input(String),
-    #[error("numerical failure: {0}")]
-    Numerical(String),
-    #[error(transparent)]
-    Graph(#[from] GraphError),
-    /// A data file or sequence folder that vimu-io refused.
-    #[error(transparent)]
-    Data(#[from] vimu_io::Error),
-    /// A sensor profile that vimu-allan refused.
-    #[error(transparent)]
-    Profile(#[from] vimu_allan::AllanError),
-    #[error("mechanization: {0}")]
-    Mech(#[from] vimu_core::MechError),
-    #[error("Earth model: {0}")]
-    Earth(#[from] vimu_core::EarthError),
-    #[error(transparent)]
-    Figure(#[from] vimu_report::ReportError),
-    #[error("{}: {what}", path.display())]
-    Io { path: PathBuf, what: String },
-    #[error("{}:{line}: {what}", path.display())]
-    Parse {
-        path: PathBuf,
-        line: usize,
-        what: String,
-    },
-}

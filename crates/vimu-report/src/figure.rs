@@ -6,15 +6,7 @@ use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-#[derive(Debug, thiserror::Error)]
-pub enum ReportError {
-    #[error("font {path}: {msg} (install Debian's fonts-dejavu-core, or run `make setup`)")]
-    Font { path: String, msg: String },
-    #[error("figure {path}: {msg}")]
-    Draw { path: String, msg: String },
-    #[error("figure {path}: {msg}")]
-    Io { path: String, msg: String },
-}
+use crate::ReportError;
 
 /// Where Debian's fonts-dejavu-core puts the font.
 pub const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
@@ -265,10 +257,7 @@ impl Figure {
             msg: e.to_string(),
         })?;
         for (path, bytes) in [(&png, png_bytes.as_slice()), (&svg, svg_text.as_bytes())] {
-            vimu_io::text::write_atomic(path, bytes).map_err(|e| ReportError::Io {
-                path: path.display().to_string(),
-                msg: e.to_string(),
-            })?;
+            vimu_io::text::write_atomic(path, bytes)?;
         }
         Ok((png, svg))
     }

@@ -5,8 +5,10 @@
 //! (Debian's `fonts-dejavu-core`, which `scripts/setup.sh` installs where it is missing), so
 //! plotting needs no font service.
 
+pub mod error;
 pub mod figure;
 pub mod table;
 
-pub use figure::{Figure, Panel, ReportError, Series, cdf};
+pub use error::ReportError;
+pub use figure::{Figure, Panel, Series, cdf};
 pub use table::Table;

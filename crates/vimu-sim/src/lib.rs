@@ -27,6 +27,7 @@
 //! [`mujoco_run`] is the older fixed-command runner behind `vimu demo`.
 
 pub mod car;
+pub mod error;
 pub mod gnss;
 pub mod lidar;
 pub mod mjcf;
@@ -41,40 +42,11 @@ pub mod scene;
 pub mod sequence;
 pub mod suite;
 
+pub use error::SimError;
 pub use mujoco_run::{MujocoError, SiteImu, SiteImuSample};
 pub use scenario::{Scenario, Scene};
 pub use sequence::{SequenceSummary, SimContext, simulate_sequence};
 pub use suite::{Shard, SuiteEntry, SuitePlan, SuiteRequest, SuiteSpec};
-
-use std::path::PathBuf;
-
-#[derive(Debug, thiserror::Error)]
-pub enum SimError {
-    #[error("scenario {file}: {what}")]
-    Scenario { file: PathBuf, what: String },
-    #[error("vehicle model {file}: {what}")]
-    Model { file: PathBuf, what: String },
-    #[error("sensor profile {file}: {what}")]
-    Profile { file: PathBuf, what: String },
-    #[error("simulation diverged at t = {t} s (non-finite state)")]
-    Diverged { t: f64 },
-    #[error(
-        "vehicle model {file}: MuJoCo found the simulation unstable {when} ({what}) and reset its state, so the run stops; a stiffer mount, contact or controller than the 1 ms step can integrate is the usual cause"
-    )]
-    Unstable {
-        file: PathBuf,
-        when: String,
-        what: String,
-    },
-    #[error("truth trajectory: {0}")]
-    Trajectory(#[from] vimu_core::TrajectoryError),
-    #[error(transparent)]
-    Io(#[from] vimu_io::Error),
-    #[error("{path}: {source}")]
-    File { path: PathBuf, source: std::io::Error },
-    #[error("{0}")]
-    Invalid(String),
-}
 
 /// A seed for stream `stream` of a run seeded `seed` (SplitMix64 of their combination):
 /// every random process (each wheel track, the engine, each sensor, the receiver) draws from

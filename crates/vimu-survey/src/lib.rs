@@ -5,13 +5,14 @@
 //! the cloud's thickness on each known plane ([`thickness`]) measures how consistent the map
 //! is; the clouds go out as PLY ([`ply`]) and as figures ([`figures`]).
 
+pub mod error;
 pub mod figures;
 pub mod georef;
 pub mod ply;
 pub mod streams;
 pub mod thickness;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -19,29 +20,9 @@ use vimu_core::{Curvilinear, Geodetic};
 use vimu_io::Sequence;
 use vimu_io::lidar::{LidarReturn, Plane, read_lidar, read_planes};
 
+pub use error::SurveyError;
 pub use georef::{CloudPoint, LidarMount, Pose, PoseTrack, georeference};
 pub use thickness::{GroupStats, PlaneKind, PlaneStats};
-
-#[derive(Debug, thiserror::Error)]
-pub enum SurveyError {
-    #[error("{path}: {what}")]
-    Io { path: PathBuf, what: String },
-    #[error(transparent)]
-    Format(#[from] vimu_io::Error),
-    #[error("{0}")]
-    Input(String),
-    #[error(transparent)]
-    Figure(#[from] vimu_report::ReportError),
-}
-
-impl SurveyError {
-    pub fn io(path: &Path, e: impl std::fmt::Display) -> Self {
-        SurveyError::Io {
-            path: path.to_path_buf(),
-            what: e.to_string(),
-        }
-    }
-}
 
 /// A sequence's LiDAR returns, its scene's planes and the sensor geometry.
 #[derive(Clone, Debug)]
