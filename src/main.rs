@@ -33,7 +33,7 @@ enum Command {
     /// Evaluate virtual IMU data (`eval imu`) or navigation (`eval nav`).
     Eval(cmd::eval::Args),
     /// GNSS/INS navigation (EKF, RTS, GTSAM smoother) of a sequence or a recording.
-    Nav(cmd::nav::Args),
+    Nav(vimu_nav::cli::Args),
     /// The paper's experiment end to end: simulate, train, generate, evaluate, report.
     Paper(cmd::paper::Args),
     /// Further experiments of the paper: `airborne` (LiDAR mapping, Fig. 7).
@@ -58,7 +58,7 @@ fn dispatch(command: Command) -> Result<()> {
         Command::Train(a) => vimu_ml::train::run(a),
         Command::Generate(a) => vimu_ml::generate::run(a),
         Command::Eval(a) => cmd::eval::run(a),
-        Command::Nav(a) => cmd::nav::run(a),
+        Command::Nav(a) => vimu_nav::cli::run(a, &cmd::profiles_dir()),
         Command::Paper(a) => cmd::paper::run(a),
         Command::Survey(a) => cmd::survey::run(a),
         Command::Experiment(e) => cmd::experiment::run(e),

@@ -18,7 +18,7 @@ pub enum What {
     Imu(ImuArgs),
     /// Navigation solutions against a truth: Table IV (RMS, MAX, CEP95, improvements), error
     /// and CDF plots.
-    Nav(crate::cmd::nav::EvalArgs),
+    Nav(vimu_nav::cli::EvalArgs),
 }
 
 #[derive(clap::Args)]
@@ -47,7 +47,7 @@ pub struct ImuArgs {
 pub fn run(a: Args) -> Result<()> {
     match a.what {
         What::Imu(a) => run_imu(a),
-        What::Nav(a) => crate::cmd::nav::run_eval(a),
+        What::Nav(a) => vimu_nav::cli::run_eval(a),
     }
 }
 

@@ -2,7 +2,6 @@ pub mod convert;
 pub mod demo;
 pub mod eval;
 pub mod experiment;
-pub mod nav;
 pub mod paper;
 pub mod simulate;
 pub mod survey;

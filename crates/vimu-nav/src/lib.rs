@@ -1,6 +1,7 @@
 //! Navigation evaluation: the GNSS/INS filters and smoothers that the virtual IMU feeds, and
 //! the paper's metrics.
 //!
+//! * [`cli`]: the `vimu nav` and `vimu eval nav` commands (also the `vimu-nav` binary).
 //! * [`input`]: time offset and mounting, input checks and reported repairs, outage windows,
 //!   moving-start alignment from GNSS velocity.
 //! * [`stochastic`]: the filter's IMU error model from a vimu-allan sensor profile.
@@ -16,6 +17,7 @@
 //! * [`sim`]: simulated sequences from vimu-core's analytic trajectories, exact ideal
 //!   increments and vimu-allan error synthesis, for tests and benchmarks.
 
+pub mod cli;
 pub mod constraints;
 pub mod ekf;
 pub mod error;

@@ -1,15 +1,16 @@
-//! `vimu nav`: GNSS/INS navigation of a sequence folder or a recording; `vimu eval nav`:
-//! solutions against a truth in the layout of the paper's Table IV.
+//! The `vimu nav` and `vimu eval nav` commands (also the `vimu-nav` binary, a process without
+//! libtorch or MuJoCo): GNSS/INS navigation of a sequence folder or a recording, and solutions
+//! against a truth in the layout of the paper's Table IV.
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
-use vimu_nav::job::{ModelChoice, NavJob, Source, parse_role};
-use vimu_nav::pipeline::{
+use crate::job::{ModelChoice, NavJob, Source, parse_role};
+use crate::pipeline::{
     ImuChoice, InitMode, RunResult, RunSpec, Solver, VehicleOptions, eval_solutions, load_truth,
 };
-use vimu_nav::recording::RecordingConfig;
-use vimu_nav::{BiasMapping, EarthHandling, InputConfig, SolveMode, read_solution};
+use crate::recording::RecordingConfig;
+use crate::{BiasMapping, EarthHandling, InputConfig, SolveMode, read_solution};
+use anyhow::{Context, Result, bail};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -92,10 +93,14 @@ pub struct Args {
     /// Longest IMU gap accepted, s.
     #[arg(long, default_value_t = 0.1)]
     max_imu_gap: f64,
+    /// The folder of the named sensor profiles (default: the program's built-in profiles,
+    /// scenarios/profiles).
+    #[arg(long)]
+    profiles: Option<PathBuf>,
 }
 
 /// The job of the command line: its checks name the flags.
-fn job(a: &Args, imu: &str) -> Result<NavJob> {
+fn job(a: &Args, imu: &str, default_profiles: &std::path::Path) -> Result<NavJob> {
     let input = InputConfig {
         max_imu_gap_s: a.max_imu_gap,
         default_gnss_std_m: a.default_gnss_std,
@@ -154,20 +159,24 @@ fn job(a: &Args, imu: &str) -> Result<NavJob> {
             odometer: a.odometer,
         },
         input,
-        profiles: super::profiles_dir(),
+        profiles: a
+            .profiles
+            .clone()
+            .unwrap_or_else(|| default_profiles.to_path_buf()),
     })
 }
 
-pub fn run(a: Args) -> Result<()> {
+/// Runs `vimu nav`; `default_profiles` is the profiles folder where `--profiles` is not given.
+pub fn run(a: Args, default_profiles: &std::path::Path) -> Result<()> {
     if a.print_config {
-        print!("{}", vimu_nav::recording::SCHEMA);
+        print!("{}", crate::recording::SCHEMA);
         return Ok(());
     }
     let (Some(imu), Some(out)) = (a.imu.clone(), a.out.clone()) else {
         bail!("--imu and --out are required");
     };
     let command = std::env::args().collect::<Vec<_>>().join(" ");
-    let done = job(&a, &imu)?
+    let done = job(&a, &imu, default_profiles)?
         .run(&out, &command)
         .with_context(|| format!("navigating {imu} into {}", out.display()))?;
     print_summary(&done.result, &done.spec);
@@ -203,7 +212,7 @@ fn print_summary(r: &RunResult, spec: &RunSpec) {
         println!(
             "{} outages: horizontal error at the end median {:.3} m, max {:.3} m",
             e.len(),
-            vimu_nav::metrics::percentile(&e, 0.5),
+            crate::metrics::percentile(&e, 0.5),
             e[e.len() - 1]
         );
     }
@@ -232,7 +241,7 @@ pub struct EvalArgs {
 
 pub fn run_eval(a: EvalArgs) -> Result<()> {
     let truth = match &a.config {
-        Some(c) => vimu_nav::recording::read_truth_as(&a.truth, &RecordingConfig::load(c)?.truth),
+        Some(c) => crate::recording::read_truth_as(&a.truth, &RecordingConfig::load(c)?.truth),
         None => load_truth(&a.truth),
     }
     .with_context(|| format!("reading truth {}", a.truth.display()))?;
