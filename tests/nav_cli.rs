@@ -369,7 +369,7 @@ fn vehicle_constraints_run_from_a_sequence_and_a_config_and_say_what_they_need()
     let (o, _) = nav(&["--bias-model", "flat"], "flat");
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        !o.status.success() && err.contains("use lumped or datasheet"),
+        !o.status.success() && err.contains("[possible values: lumped, datasheet]"),
         "{err}"
     );
     // Without an odometer in meta.toml: --odometer says where it comes from.

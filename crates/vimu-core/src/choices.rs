@@ -15,8 +15,9 @@ pub fn or_list(names: &[&str]) -> String {
 }
 
 /// `choices!(Type { Variant => "name" | "alias", ... })`: `Type::NAMES`, `Type::name`,
-/// `FromStr` (the names and their aliases; the error lists the names), `Display`, and serde
-/// as the name (a configuration file's value).
+/// `FromStr` (the names and their aliases; the error lists the names), `Display`, serde as
+/// the name (a configuration file's value), and with this crate's `clap` feature clap's
+/// `ValueEnum` (a command line lists the names in its help).
 #[macro_export]
 macro_rules! choices {
     ($t:ty { $($v:ident => $name:literal $(| $alias:literal)*),+ $(,)? }) => {
@@ -61,7 +62,40 @@ macro_rules! choices {
                 s.parse().map_err(<D::Error as $crate::choices::serde::de::Error>::custom)
             }
         }
+
+        $crate::__choices_value_enum!($t { $($v => $name $(| $alias)*),+ });
     };
+}
+
+// Chosen when this crate is built, so the callers' own features do not matter.
+#[cfg(feature = "clap")]
+#[doc(hidden)]
+pub use clap;
+
+#[cfg(feature = "clap")]
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __choices_value_enum {
+    ($t:ty { $($v:ident => $name:literal $(| $alias:literal)*),+ }) => {
+        impl $crate::choices::clap::ValueEnum for $t {
+            fn value_variants<'a>() -> &'a [Self] {
+                &[$(Self::$v),+]
+            }
+
+            fn to_possible_value(&self) -> Option<$crate::choices::clap::builder::PossibleValue> {
+                Some(match self {
+                    $(Self::$v => $crate::choices::clap::builder::PossibleValue::new($name)$(.alias($alias))*),+
+                })
+            }
+        }
+    };
+}
+
+#[cfg(not(feature = "clap"))]
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __choices_value_enum {
+    ($($t:tt)*) => {};
 }
 
 #[cfg(test)]

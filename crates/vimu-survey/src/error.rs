@@ -12,6 +12,9 @@ pub enum SurveyError {
     Input(String),
     #[error(transparent)]
     Figure(#[from] vimu_report::ReportError),
+    /// A navigation solution that could not be read.
+    #[error(transparent)]
+    Nav(#[from] vimu_nav::NavError),
 }
 
 impl SurveyError {

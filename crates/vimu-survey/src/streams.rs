@@ -10,7 +10,7 @@ use vimu_report::Table;
 use crate::{Pose, PoseTrack, StreamResult, SurveyData, SurveyError, evaluate, figures};
 
 fn solution_track(seq: &Sequence, path: &Path) -> Result<PoseTrack, SurveyError> {
-    let sol = vimu_nav::read_solution(path).map_err(|e| SurveyError::Input(e.to_string()))?;
+    let sol = vimu_nav::read_solution(path)?;
     let poses = sol
         .iter()
         .map(|s| Pose {
