@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use crate::job::{ModelChoice, NavJob, Source, parse_role};
+use crate::job::{ModelChoice, NavJob, Source, ToldGeometry, parse_role};
 use crate::pipeline::{
     ImuChoice, InitMode, RunResult, RunSpec, Solver, VehicleOptions, eval_solutions, load_truth,
 };
@@ -27,7 +27,7 @@ pub struct Args {
     /// state); for a file, whose axes and site the file is in (a virtual IMU trained on the
     /// reference as recorded: reference).
     #[arg(long, requires = "sequence")]
-    geometry: Option<String>,
+    geometry: Option<ToldGeometry>,
     /// GNSS file of a recording (with --config).
     #[arg(long, requires = "config")]
     gnss: Option<PathBuf>,
@@ -112,12 +112,7 @@ fn job(a: &Args, imu: &str, default_profiles: &std::path::Path) -> Result<NavJob
                 Some(r) => ImuChoice::Role(r),
                 None => ImuChoice::File(PathBuf::from(imu)),
             },
-            geometry: match a.geometry.as_deref() {
-                None => None,
-                Some(g) => Some(parse_role(g).with_context(|| {
-                    format!("--geometry {g:?}: use lowcost, reference, ideal or ideal-lowcost")
-                })?),
-            },
+            geometry: a.geometry.map(ToldGeometry::role),
         },
         (None, Some(cfg)) => Source::Recording {
             imu: PathBuf::from(imu),

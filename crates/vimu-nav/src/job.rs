@@ -215,6 +215,34 @@ impl NavJob {
     }
 }
 
+/// The IMU entry of a sequence whose mounting and lever arm the filter is told instead of
+/// the processed IMU's own (`vimu nav --geometry`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ToldGeometry {
+    Lowcost,
+    Reference,
+    Ideal,
+    IdealLowcost,
+}
+
+vimu_core::choices!(ToldGeometry {
+    Lowcost => "lowcost",
+    Reference => "reference",
+    Ideal => "ideal",
+    IdealLowcost => "ideal-lowcost",
+});
+
+impl ToldGeometry {
+    pub fn role(self) -> ImuRole {
+        match self {
+            ToldGeometry::Lowcost => ImuRole::Lowcost,
+            ToldGeometry::Reference => ImuRole::Reference,
+            ToldGeometry::Ideal => ImuRole::Ideal,
+            ToldGeometry::IdealLowcost => ImuRole::IdealLowcost,
+        }
+    }
+}
+
 /// An IMU role by its command-line name.
 pub fn parse_role(name: &str) -> Option<ImuRole> {
     Some(match name {
