@@ -29,17 +29,19 @@ pub struct ErrorSeries {
 
 /// The solution moved from its point to another point `lever` (body frame) away.
 pub fn shift_point(samples: &[NavSample], lever: &Vector3<f64>) -> Vec<NavSample> {
+    let mut out = samples.to_vec();
+    shift_point_in_place(&mut out, lever);
+    out
+}
+
+/// [`shift_point`] without a copy: a long solution is moved where it is.
+pub fn shift_point_in_place(samples: &mut [NavSample], lever: &Vector3<f64>) {
     if lever.norm() == 0.0 {
-        return samples.to_vec();
+        return;
     }
-    samples
-        .iter()
-        .map(|s| {
-            let mut o = *s;
-            o.pos = from_ned_offset(&s.pos, &(s.att * lever)).unwrap_or(s.pos);
-            o
-        })
-        .collect()
+    for s in samples {
+        s.pos = from_ned_offset(&s.pos, &(s.att * lever)).unwrap_or(s.pos);
+    }
 }
 
 /// Linear interpolation of the solution at `t` (slerp for attitude); `None` outside its span.
@@ -297,12 +299,15 @@ pub fn outage_errors(
     outages: &[(f64, f64)],
     lever: &Vector3<f64>,
 ) -> Vec<(f64, f64, f64)> {
-    let ant = shift_point(solution, lever);
     outages
         .iter()
         .filter_map(|&(a, b)| {
             let fix = gnss.iter().rev().find(|f| f.t >= a && f.t < b)?;
-            let s = interpolate(&ant, fix.t)?;
+            // Only the two samples the interpolation uses are moved, each as shift_point
+            // moves it: the same numbers as moving the whole solution, without its copy.
+            let k = solution.partition_point(|s| s.t < fix.t);
+            let near = &solution[k.saturating_sub(1)..(k + 1).min(solution.len())];
+            let s = interpolate(&shift_point(near, lever), fix.t)?;
             let d = enu_offset(&Geodetic::new(fix.lat, fix.lon, fix.h), &s.pos);
             Some((a, b, d.x.hypot(d.y)))
         })

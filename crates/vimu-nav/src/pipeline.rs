@@ -19,7 +19,7 @@ use crate::constraints::{Constraints, Nhc, Odometer, OdometerSample, Zupt};
 use crate::input::{
     InitialState, InputConfig, align_moving, mounting_dcm, outage_windows, prepare, to_vehicle_frame,
 };
-use crate::metrics::{ErrorSeries, Stats, Table, as_truth, compare, outage_errors, shift_point};
+use crate::metrics::{ErrorSeries, Stats, Table, as_truth, compare, outage_errors, shift_point_in_place};
 use crate::smoother::{EarthHandling, SmootherConfig, run_smoother};
 use crate::solution::{NavSample, write_solution};
 use crate::{EkfConfig, ImuStochastic, NavError, SolveMode, run_ekf, run_ins};
@@ -409,7 +409,7 @@ pub fn run(s: &Scenario, spec: &RunSpec) -> Result<RunResult, NavError> {
         None => Vec::new(),
     };
     let (mut constraint_updates, mut odometer_scale) = ([0; 3], None);
-    let (raw, gnss_used) = match spec.solver {
+    let (mut solution, gnss_used) = match spec.solver {
         Solver::Ins if spec.vehicle != VehicleOptions::default() => {
             return Err(NavError::Input(format!(
                 "vehicle constraints ({}) need a filter: --solver ekf, ekf-rts or smoother",
@@ -439,7 +439,7 @@ pub fn run(s: &Scenario, spec: &RunSpec) -> Result<RunResult, NavError> {
         }
     };
     let seconds = started.elapsed().as_secs_f64();
-    let solution = shift_point(&raw, &s.output_point);
+    shift_point_in_place(&mut solution, &s.output_point);
     let oe = outage_errors(&solution, &s.gnss, &outages, &(s.lever_arm - s.output_point));
     let errors = match &s.truth {
         Some(t) => Some(ErrorSeries::compute(&solution, t, init.state.t)?),
