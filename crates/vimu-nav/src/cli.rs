@@ -196,10 +196,7 @@ fn print_summary(r: &RunResult, spec: &RunSpec) {
         }
     }
     if let Some(s) = &r.stats {
-        println!(
-            "RMS E {:.3} N {:.3} U {:.3} m, yaw {:.3} pitch {:.3} roll {:.3} deg",
-            s.rms[0], s.rms[1], s.rms[2], s.rms[3], s.rms[4], s.rms[5]
-        );
+        println!("{}", s.rms_line());
     }
     if !r.outage_errors.is_empty() {
         let mut e: Vec<f64> = r.outage_errors.iter().map(|x| x.2).collect();

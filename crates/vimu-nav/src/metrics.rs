@@ -163,6 +163,15 @@ fn axes_json(v: &[f64; 6]) -> serde_json::Value {
 }
 
 impl Stats {
+    /// The RMS row as one console line.
+    pub fn rms_line(&self) -> String {
+        let r = &self.rms;
+        format!(
+            "RMS E {:.3} N {:.3} U {:.3} m, yaw {:.3} pitch {:.3} roll {:.3} deg",
+            r[0], r[1], r[2], r[3], r[4], r[5]
+        )
+    }
+
     /// `{"rms": {"e":..,"n":..,"u":..,"yaw":..,"pitch":..,"roll":..}, "max": {..}, "cep95": {..}}`.
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::json!({

@@ -187,9 +187,7 @@ pub fn generate_and_eval(
     seed: u64,
     eval_imu: &Path,
 ) -> Result<vimu_model::config::Geometry, PaperError> {
-    st.stage("generate", || {
-        steps::generate(model, seq, virtual_imu, g, seed).map(|_| ())
-    })?;
+    st.stage("generate", || steps::generate(model, seq, virtual_imu, g, seed))?;
     // The model's own geometry says in which axes and at which site its output is.
     let geometry = vimu_model::Checkpoint::read(model)?.config.data.geometry;
     st.stage("eval-imu", || {

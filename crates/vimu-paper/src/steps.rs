@@ -79,15 +79,14 @@ pub fn train(t: &Training) -> Result<(), PaperError> {
     Ok(())
 }
 
-/// The virtual IMU of a sequence with the model in `model` and the paper's sampler settings;
-/// returns the model's geometry (in which axes and at which site its output is).
+/// The virtual IMU of a sequence with the model in `model` and the paper's sampler settings.
 pub fn generate(
     model: &Path,
     seq: &Path,
     out: &Path,
     g: &GenerateConfig,
     seed: u64,
-) -> Result<Geometry, PaperError> {
+) -> Result<(), PaperError> {
     let gen_ = Generator::load(model, parse_device("auto")?, true)?;
     let mut cfg = gen_.ckpt.config.sample.clone();
     cfg.sampler = g.sampler;
@@ -107,7 +106,7 @@ pub fn generate(
         s.seconds,
         s.out.display()
     );
-    Ok(gen_.ckpt.config.data.geometry)
+    Ok(())
 }
 
 /// Table III's RMSE of a virtual IMU against the sequence's reference, and its plots.
@@ -187,10 +186,7 @@ pub fn nav(seq: &Path, r: &NavRun, out: &Path, profiles: &Path, command: &str) -
     }
     let done = job.run(out, command)?;
     if let Some(s) = &done.result.stats {
-        eprintln!(
-            "RMS E {:.3} N {:.3} U {:.3} m, yaw {:.3} pitch {:.3} roll {:.3} deg",
-            s.rms[0], s.rms[1], s.rms[2], s.rms[3], s.rms[4], s.rms[5]
-        );
+        eprintln!("{}", s.rms_line());
     }
     Ok(())
 }

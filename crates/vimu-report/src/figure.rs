@@ -303,6 +303,13 @@ fn axis_label(v: f64, log: bool) -> String {
     }
 }
 
+/// A panel's layout in pixels: margin, the x and y label areas, and the caption's row (its
+/// 20 px font with its spacing).
+const MARGIN: u32 = 10;
+const X_LABELS: u32 = 40;
+const Y_LABELS: u32 = 70;
+const CAPTION_ROW: u32 = 30;
+
 /// Widens the shorter of two ranges about its centre so that both have the scale of a plot
 /// area `w` × `h` pixels.
 fn equalize((x0, x1): (f64, f64), (y0, y1): (f64, f64), w: f64, h: f64) -> ((f64, f64), (f64, f64)) {
@@ -323,14 +330,17 @@ fn draw_panel<DB: DrawingBackend>(
     if panel.equal_axes {
         // The plot area: the panel less the margins, the label areas and the caption.
         let (w, h) = area.dim_in_pixel();
-        let (pw, ph) = (w as f64 - 2.0 * 10.0 - 70.0, h as f64 - 2.0 * 10.0 - 40.0 - 30.0);
+        let (pw, ph) = (
+            f64::from(w) - f64::from(2 * MARGIN + Y_LABELS),
+            f64::from(h) - f64::from(2 * MARGIN + X_LABELS + CAPTION_ROW),
+        );
         ((x0, x1), (y0, y1)) = equalize((x0, x1), (y0, y1), pw, ph);
     }
     let mut chart = ChartBuilder::on(area)
         .caption(&panel.title, ("sans-serif", 20))
-        .margin(10)
-        .x_label_area_size(40)
-        .y_label_area_size(70)
+        .margin(MARGIN)
+        .x_label_area_size(X_LABELS)
+        .y_label_area_size(Y_LABELS)
         .build_cartesian_2d(x0..x1, y0..y1)?;
     let (lx, ly) = (panel.log_x, panel.log_y);
     chart
