@@ -213,14 +213,25 @@ impl<'a> Checker<'a> {
 /// Drops samples whose stamp does not increase (backwards: `TimeBackwards`, equal:
 /// `DuplicateStamp`), keeping the first of each; `t` and `line` read a row.
 pub(crate) fn time_order<T: Copy>(
+    rows: Vec<T>,
+    t: impl Fn(&T) -> f64,
+    line: impl Fn(&T) -> usize,
+    ck: &mut Checker,
+) -> Result<Vec<T>> {
+    time_order_after(rows, f64::NEG_INFINITY, t, line, ck)
+}
+
+/// [`time_order`] of a block of a file read a block at a time, `last` the stamp of the
+/// previous block's last row.
+pub(crate) fn time_order_after<T: Copy>(
     mut rows: Vec<T>,
+    mut last: f64,
     t: impl Fn(&T) -> f64,
     line: impl Fn(&T) -> usize,
     ck: &mut Checker,
 ) -> Result<Vec<T>> {
     // Compacts in place: no second buffer for hours of samples.
     let mut w = 0;
-    let mut last = f64::NEG_INFINITY;
     for i in 0..rows.len() {
         let r = rows[i];
         let tr = t(&r);
@@ -369,8 +380,21 @@ pub(crate) fn check_imu_rows(
     dt_from_stamps: bool,
     ck: &mut Checker,
 ) -> Result<Vec<ImuRow>> {
+    check_imu_block(rows, increments, dt_from_stamps, f64::NEG_INFINITY, ck)
+}
+
+/// [`check_imu_rows`] of one block of a file read a block at a time, `after` the stamp of the
+/// previous block's last sample (`-inf` for the first block). The statistical checks (rate,
+/// units, saturation) see the block alone.
+pub(crate) fn check_imu_block(
+    rows: Vec<ImuRow>,
+    increments: bool,
+    dt_from_stamps: bool,
+    after: f64,
+    ck: &mut Checker,
+) -> Result<Vec<ImuRow>> {
     let rows = drop_bad_values(rows, increments, dt_from_stamps, ck)?;
-    let mut rows = time_order(rows, |r| r.t, |r| r.line, ck)?;
+    let mut rows = time_order_after(rows, after, |r| r.t, |r| r.line, ck)?;
     if rows.is_empty() {
         return Err(ck.fatal(FindingKind::EmptyFile, None, "no valid IMU samples".to_string()));
     }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use crate::job::{ModelChoice, NavJob, Source, ToldGeometry, parse_role};
 use crate::pipeline::{
-    ImuChoice, InitMode, RunResult, RunSpec, Solver, VehicleOptions, eval_solutions, load_truth,
+    ImuChoice, InitMode, RunSpec, RunSummary, Solver, VehicleOptions, eval_solutions, load_truth,
 };
 use crate::recording::RecordingConfig;
 use crate::{BiasMapping, EarthHandling, InputConfig, SolveMode, read_solution};
@@ -174,18 +174,16 @@ pub fn run(a: Args, default_profiles: &std::path::Path) -> Result<()> {
     let done = job(&a, &imu, default_profiles)?
         .run(&out, &command)
         .with_context(|| format!("navigating {imu} into {}", out.display()))?;
-    print_summary(&done.result, &done.spec);
+    print_summary(&done.summary, &done.spec);
     println!("wrote {}", out.display());
     Ok(())
 }
 
 /// The console summary of a run.
-fn print_summary(r: &RunResult, spec: &RunSpec) {
+fn print_summary(r: &RunSummary, spec: &RunSpec) {
     println!(
         "{} solution samples, {} GNSS updates, {:.1} s",
-        r.solution.len(),
-        r.gnss_used,
-        r.seconds
+        r.samples, r.gnss_used, r.seconds
     );
     if spec.vehicle != VehicleOptions::default() {
         let [n, z, o] = r.constraint_updates;

@@ -27,7 +27,11 @@
 //! The backward RTS pass in error-state form (the filtered error is zero after each reset,
 //! so `s_k = A_k (dx_{k+1} + s_{k+1})`, `A_k = P⁺_k Φᵀ (P⁻_{k+1})⁻¹`) gives the smoothed error
 //! at each checkpoint; between checkpoints the error is interpolated linearly in time and
-//! applied to the forward trajectory.
+//! applied to the forward trajectory. The forward samples and the checkpoints wait for the
+//! backward pass in memory or, for a long run, in hidden files of a folder
+//! ([`EkfConfig::spill_dir`]); the filter reads its increments from any source and gives its
+//! samples to a [`SampleSink`] as it makes them, so a streamed run holds neither its input
+//! nor its solution.
 
 use nalgebra::{Matrix3, SMatrix, SVector, UnitQuaternion, Vector3};
 use vimu_core::attitude::{quat_from_rotvec, skew};
@@ -38,7 +42,9 @@ use vimu_io::GnssFix;
 use crate::constraints::{Constraints, Odometer, StaticDetector, point_velocity};
 use crate::input::{ImuErrors, InitialState, in_outage};
 use crate::solution::{NavSample, SampleStd};
+use crate::spill::Spill;
 use crate::{ImuStochastic, NavError};
+use std::path::{Path, PathBuf};
 
 /// The error state of `N` components: the 21 below, and the odometer scale factor as the 22nd
 /// when an odometer is used.
@@ -86,6 +92,9 @@ pub struct EkfConfig {
     pub record_cov_every_s: Option<f64>,
     /// Land-vehicle constraints (NHC, ZUPT, odometer).
     pub constraints: Constraints,
+    /// Where the smoother keeps its forward pass until the backward one (hidden files
+    /// removed after it); `None`: in memory.
+    pub spill_dir: Option<PathBuf>,
 }
 
 impl EkfConfig {
@@ -99,6 +108,7 @@ impl EkfConfig {
             checkpoint_interval_s: 1.0,
             record_cov_every_s: None,
             constraints: Constraints::default(),
+            spill_dir: None,
         }
     }
 }
@@ -130,6 +140,76 @@ struct Checkpoint<const N: usize> {
     p_plus: MatN<N>,
     phi: MatN<N>,
     dx: VecN<N>,
+}
+
+impl<const N: usize> Checkpoint<N> {
+    const WIDTH: usize = 1 + 3 * N * N + N;
+
+    fn store(&self, to: &mut Spill) -> Result<(), NavError> {
+        let mut row = Vec::with_capacity(Self::WIDTH);
+        row.push(self.idx as f64);
+        for m in [&self.p_minus, &self.p_plus, &self.phi] {
+            row.extend_from_slice(m.as_slice());
+        }
+        row.extend_from_slice(self.dx.as_slice());
+        to.push(&row)
+    }
+
+    fn load(from: &mut Spill, i: usize) -> Result<Self, NavError> {
+        let mut row = vec![0.0; Self::WIDTH];
+        from.get(i, &mut row)?;
+        let m = |k: usize| MatN::<N>::from_column_slice(&row[1 + k * N * N..1 + (k + 1) * N * N]);
+        Ok(Checkpoint {
+            idx: row[0] as usize,
+            p_minus: m(0),
+            p_plus: m(1),
+            phi: m(2),
+            dx: VecN::<N>::from_column_slice(&row[1 + 3 * N * N..]),
+        })
+    }
+}
+
+/// A forward sample as the smoother keeps it.
+const SAMPLE_WIDTH: usize = 21;
+
+fn store_sample(s: &NavSample, to: &mut Spill) -> Result<(), NavError> {
+    let q = s.att.quaternion();
+    let mut row = [0.0; SAMPLE_WIDTH];
+    row[..11].copy_from_slice(&[
+        s.t,
+        s.pos.lat,
+        s.pos.lon,
+        s.pos.h,
+        s.vel_ned.x,
+        s.vel_ned.y,
+        s.vel_ned.z,
+        q.i,
+        q.j,
+        q.k,
+        q.w,
+    ]);
+    if let Some(d) = &s.std {
+        row[11] = 1.0;
+        row[12..15].copy_from_slice(d.pos_ned.as_slice());
+        row[15..18].copy_from_slice(d.vel_ned.as_slice());
+        row[18..21].copy_from_slice(d.rpy.as_slice());
+    }
+    to.push(&row)
+}
+
+fn load_sample(r: &[f64]) -> NavSample {
+    let v = |k: usize| Vector3::new(r[k], r[k + 1], r[k + 2]);
+    NavSample {
+        t: r[0],
+        pos: Geodetic::new(r[1], r[2], r[3]),
+        vel_ned: v(4),
+        att: UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(r[10], r[7], r[8], r[9])),
+        std: (r[11] == 1.0).then(|| SampleStd {
+            pos_ned: v(12),
+            vel_ned: v(15),
+            rpy: v(18),
+        }),
+    }
 }
 
 fn dr_matrix(pos: &Geodetic) -> Vector3<f64> {
@@ -542,38 +622,50 @@ impl<'c> ConstraintRunner<'c> {
 
 /// What the forward pass keeps beside the filter: the solution and update statistics
 /// ([`EkfOutput`]), the recorded covariances and the smoother's checkpoints.
-struct Recorder<'c, const N: usize> {
+struct Recorder<'c, 's, const N: usize> {
     cfg: &'c EkfConfig,
     out: EkfOutput,
-    cps: Vec<Checkpoint<N>>,
+    /// Where each sample goes (the smoother's after its backward pass).
+    sink: &'s mut dyn SampleSink,
+    /// Samples made so far.
+    n: usize,
+    /// The smoother's forward samples and checkpoints ([`Checkpoint`]), in memory or in
+    /// [`EkfConfig::spill_dir`].
+    samples: Option<Spill>,
+    cps: Option<Spill>,
+    last_cp_idx: usize,
     /// Transition since the last checkpoint.
     phi_acc: MatN<N>,
     last_cp_t: f64,
     last_cov_t: f64,
 }
 
-impl<'c, const N: usize> Recorder<'c, N> {
-    /// Starts with the initial sample (and checkpoint); room for `capacity` samples.
-    fn new(cfg: &'c EkfConfig, ekf: &Engine<N>, capacity: usize) -> Self {
-        let mut samples = Vec::with_capacity(capacity);
-        samples.push(NavSample::from_state(
-            &ekf.state,
-            Some(sample_std(&ekf.p, &ekf.state.att)),
-        ));
-        let mut cps = Vec::new();
+impl<'c, 's, const N: usize> Recorder<'c, 's, N> {
+    /// Starts with the initial sample (and checkpoint).
+    fn new(cfg: &'c EkfConfig, ekf: &Engine<N>, sink: &'s mut dyn SampleSink) -> Result<Self, NavError> {
+        let first = NavSample::from_state(&ekf.state, Some(sample_std(&ekf.p, &ekf.state.att)));
+        let (mut samples, mut cps) = (None, None);
         if cfg.smooth {
-            cps.push(Checkpoint {
+            let dir = cfg.spill_dir.as_deref();
+            let mut s = Spill::new(dir, "rts-forward", SAMPLE_WIDTH)?;
+            store_sample(&first, &mut s)?;
+            let mut c = Spill::new(dir, "rts-checkpoints", Checkpoint::<N>::WIDTH)?;
+            Checkpoint {
                 idx: 0,
                 p_minus: ekf.p,
                 p_plus: ekf.p,
                 phi: MatN::<N>::identity(),
                 dx: VecN::<N>::zeros(),
-            });
+            }
+            .store(&mut c)?;
+            (samples, cps) = (Some(s), Some(c));
+        } else {
+            sink.push(first)?;
         }
-        Recorder {
+        Ok(Recorder {
             cfg,
             out: EkfOutput {
-                samples,
+                samples: Vec::new(),
                 updates: 0,
                 withheld: 0,
                 imu_errors: ekf.errs,
@@ -582,11 +674,15 @@ impl<'c, const N: usize> Recorder<'c, N> {
                 constraint_updates: [0; 3],
                 odometer_scale: None,
             },
+            sink,
+            n: 1,
+            samples,
             cps,
+            last_cp_idx: 0,
             phi_acc: MatN::<N>::identity(),
             last_cp_t: ekf.state.t,
             last_cov_t: f64::NEG_INFINITY,
-        }
+        })
     }
 
     /// Accumulates one prediction's transition for the smoother.
@@ -599,11 +695,20 @@ impl<'c, const N: usize> Recorder<'c, N> {
     /// Records the state after one IMU step: `p_minus` the covariance before its updates,
     /// `dx_total` their summed correction, `epoch` whether an update (or a GNSS epoch) fell in
     /// the step: the backward pass needs a checkpoint at each.
-    fn step(&mut self, ekf: &Engine<N>, p_minus: MatN<N>, dx_total: VecN<N>, epoch: bool) {
+    fn step(
+        &mut self,
+        ekf: &Engine<N>,
+        p_minus: MatN<N>,
+        dx_total: VecN<N>,
+        epoch: bool,
+    ) -> Result<(), NavError> {
         let (state, p) = (&ekf.state, &ekf.p);
-        self.out
-            .samples
-            .push(NavSample::from_state(state, Some(sample_std(p, &state.att))));
+        let sample = NavSample::from_state(state, Some(sample_std(p, &state.att)));
+        match &mut self.samples {
+            Some(s) => store_sample(&sample, s)?,
+            None => self.sink.push(sample)?,
+        }
+        self.n += 1;
         if let Some(every) = self.cfg.record_cov_every_s
             && (epoch || state.t - self.last_cov_t >= every - 1e-9)
         {
@@ -612,39 +717,78 @@ impl<'c, const N: usize> Recorder<'c, N> {
                 .push((state.t, p.fixed_view::<9, 9>(0, 0).into_owned()));
             self.last_cov_t = state.t;
         }
-        if self.cfg.smooth && (epoch || state.t - self.last_cp_t >= self.cfg.checkpoint_interval_s - 1e-9) {
-            self.cps.push(Checkpoint {
-                idx: self.out.samples.len() - 1,
+        if let Some(cps) = &mut self.cps
+            && (epoch || state.t - self.last_cp_t >= self.cfg.checkpoint_interval_s - 1e-9)
+        {
+            Checkpoint {
+                idx: self.n - 1,
                 p_minus,
                 p_plus: *p,
                 phi: self.phi_acc,
                 dx: dx_total,
-            });
+            }
+            .store(cps)?;
+            self.last_cp_idx = self.n - 1;
             self.phi_acc = MatN::<N>::identity();
             self.last_cp_t = state.t;
         }
+        Ok(())
     }
 
     /// The output: the RTS pass over the checkpoints when configured, the final IMU errors.
     fn finish(mut self, ekf: Engine<N>) -> Result<EkfOutput, NavError> {
-        if self.cfg.smooth {
-            let last = self.out.samples.len() - 1;
-            if self.cps.last().is_some_and(|c| c.idx != last) {
-                self.cps.push(Checkpoint {
+        if let (Some(mut samples), Some(mut cps)) = (self.samples.take(), self.cps.take()) {
+            let last = self.n - 1;
+            if self.last_cp_idx != last {
+                Checkpoint {
                     idx: last,
                     p_minus: ekf.p,
                     p_plus: ekf.p,
                     phi: self.phi_acc,
                     dx: VecN::<N>::zeros(),
-                });
+                }
+                .store(&mut cps)?;
             }
-            rts(&mut self.out.samples, &self.cps)?;
+            let smoothed = backward::<N>(&mut samples, &mut cps, self.cfg.spill_dir.as_deref())?;
+            drop(cps);
+            apply_smoothed(&mut samples, smoothed, self.sink)?;
         }
         self.out.imu_errors = ekf.errs;
         self.out.odometer_scale = (N > OD).then_some(ekf.odo_scale);
         Ok(self.out)
     }
 }
+
+/// Where the solvers put each sample as they make it: a vector, or a writer that never holds
+/// the whole solution ([`crate::output::RunWriter`]).
+pub trait SampleSink {
+    fn push(&mut self, s: NavSample) -> Result<(), NavError>;
+
+    /// Every sample of a finished pass (the smoother's), in order.
+    fn push_all(&mut self, v: Vec<NavSample>) -> Result<(), NavError> {
+        v.into_iter().try_for_each(|s| self.push(s))
+    }
+}
+
+impl SampleSink for Vec<NavSample> {
+    fn push(&mut self, s: NavSample) -> Result<(), NavError> {
+        Vec::push(self, s);
+        Ok(())
+    }
+
+    /// Takes the vector itself where nothing came before it: no second copy of a solution.
+    fn push_all(&mut self, v: Vec<NavSample>) -> Result<(), NavError> {
+        if self.is_empty() {
+            *self = v;
+        } else {
+            self.extend(v);
+        }
+        Ok(())
+    }
+}
+
+/// IMU increments one at a time, as read (a file is read a block at a time).
+pub type ImuSource<'a> = &'a mut dyn Iterator<Item = Result<IncrementSample, NavError>>;
 
 /// Runs the filter from `init` over the IMU increments after `init.state.t` (vehicle body
 /// frame, sequence time scale) with the given fixes (antenna positions) and the configured
@@ -656,39 +800,64 @@ pub fn run_ekf(
     init: &InitialState,
     cfg: &EkfConfig,
 ) -> Result<EkfOutput, NavError> {
-    cfg.constraints.validate()?;
-    if cfg.constraints.odometer.is_some() {
-        run_n::<22>(imu, gnss, init, cfg)
-    } else {
-        run_n::<21>(imu, gnss, init, cfg)
-    }
+    let mut samples = Vec::with_capacity(imu.len() + 1);
+    let mut source = imu.iter().map(|s| Ok(*s));
+    let mut out = run_ekf_into(&mut source, gnss, init, cfg, &mut samples)?;
+    out.samples = samples;
+    Ok(out)
 }
 
-fn run_n<const N: usize>(
-    imu: &[IncrementSample],
+/// [`run_ekf`] on a stream of increments, each sample into `sink` as it is made (the RTS
+/// pass: after the backward pass); the output's `samples` stay empty.
+pub fn run_ekf_into(
+    imu: ImuSource,
     gnss: &[GnssFix],
     init: &InitialState,
     cfg: &EkfConfig,
+    sink: &mut dyn SampleSink,
 ) -> Result<EkfOutput, NavError> {
-    let start = imu.partition_point(|s| s.t <= init.state.t);
-    if start >= imu.len() {
-        return Err(NavError::Input(format!(
-            "no IMU samples after the initial time {} s",
-            init.state.t
-        )));
+    cfg.constraints.validate()?;
+    if cfg.constraints.odometer.is_some() {
+        run_n::<22>(imu, gnss, init, cfg, sink)
+    } else {
+        run_n::<21>(imu, gnss, init, cfg, sink)
     }
+}
+
+/// The first increment after `t0` and the one before it (the first itself where there is
+/// none before it), which primes the coning and sculling terms.
+fn first_after(imu: ImuSource, t0: f64) -> Result<(IncrementSample, IncrementSample), NavError> {
+    let mut before = None;
+    for s in imu {
+        let s = s?;
+        if s.t > t0 {
+            return Ok((before.unwrap_or(s), s));
+        }
+        before = Some(s);
+    }
+    Err(NavError::Input(format!(
+        "no IMU samples after the initial time {t0} s"
+    )))
+}
+
+fn run_n<const N: usize>(
+    imu: ImuSource,
+    gnss: &[GnssFix],
+    init: &InitialState,
+    cfg: &EkfConfig,
+    sink: &mut dyn SampleSink,
+) -> Result<EkfOutput, NavError> {
+    let (before, first) = first_after(imu, init.state.t)?;
     let mut ekf = Engine::<N>::new(init, &cfg.model, cfg.constraints.odometer.as_ref());
-    // The increment before the first step primes the coning and sculling terms (the first
-    // one itself where there is none before it).
-    let mut prev = ekf.errs.compensate(&imu[start.saturating_sub(1)]);
-    let mut rec = Recorder::new(cfg, &ekf, imu.len() - start + 1);
+    let mut prev = ekf.errs.compensate(&before);
+    let mut rec = Recorder::new(cfg, &ekf, sink)?;
     let mut constraints = cfg
         .constraints
         .any()
-        .then(|| ConstraintRunner::new(&cfg.constraints, imu[start].dt));
+        .then(|| ConstraintRunner::new(&cfg.constraints, first.dt));
     let mut gi = gnss.partition_point(|f| f.t <= init.state.t);
-    for raw in &imu[start..] {
-        let cur = ekf.errs.compensate(raw);
+    for raw in std::iter::once(Ok(first)).chain(imu) {
+        let cur = ekf.errs.compensate(&raw?);
         let phi = ekf.predict(&prev, &cur)?;
         rec.transition(&phi);
         let w = cur.dtheta / cur.dt;
@@ -706,27 +875,48 @@ fn run_n<const N: usize>(
         if let Some(c) = &mut constraints {
             epoch |= c.step(&mut ekf, &w, &f, &mut rec.out, &mut dx_total)?;
         }
-        rec.step(&ekf, p_minus, dx_total, epoch);
+        rec.step(&ekf, p_minus, dx_total, epoch)?;
     }
     rec.finish(ekf)
 }
 
-/// The backward pass over the checkpoints; corrects `samples` in place.
-fn rts<const N: usize>(samples: &mut [NavSample], cps: &[Checkpoint<N>]) -> Result<(), NavError> {
+/// One checkpoint's smoothed error as the forward application reads it: its sample index
+/// and time, the smoothed error `s` and covariance of position, velocity and attitude, and
+/// `dx + s` (the error before the checkpoint's update, where the interval before it ends).
+const SMOOTHED_WIDTH: usize = 2 + 9 + 81 + 9;
+
+/// The backward pass over the checkpoints (`s_k = A_k (dx_{k+1} + s_{k+1})`, module
+/// documentation): one [`SMOOTHED_WIDTH`] row per checkpoint, the last checkpoint first.
+fn backward<const N: usize>(
+    samples: &mut Spill,
+    cps: &mut Spill,
+    dir: Option<&Path>,
+) -> Result<Spill, NavError> {
     let n = cps.len();
-    let mut s = vec![VecN::<N>::zeros(); n];
-    let mut ps = vec![MatN::<N>::zeros(); n];
-    ps[n - 1] = cps[n - 1].p_plus;
+    let mut out = Spill::new(dir, "rts-smoothed", SMOOTHED_WIDTH)?;
+    let mut sample = [0.0; SAMPLE_WIDTH];
+    let mut put = |out: &mut Spill, cp: &Checkpoint<N>, s: &VecN<N>, ps: &MatN<N>| -> Result<(), NavError> {
+        samples.get(cp.idx, &mut sample)?;
+        let mut row = Vec::with_capacity(SMOOTHED_WIDTH);
+        row.extend_from_slice(&[cp.idx as f64, sample[0]]);
+        row.extend_from_slice(&s.as_slice()[..9]);
+        row.extend_from_slice(ps.fixed_view::<9, 9>(0, 0).into_owned().as_slice());
+        row.extend_from_slice(&(cp.dx + s).as_slice()[..9]);
+        out.push(&row)
+    };
+    let mut next = Checkpoint::<N>::load(cps, n - 1)?;
+    let (mut s_next, mut ps_next) = (VecN::<N>::zeros(), next.p_plus);
+    put(&mut out, &next, &s_next, &ps_next)?;
     for c in (0..n - 1).rev() {
-        let nx = &cps[c + 1];
+        let cur = Checkpoint::<N>::load(cps, c)?;
         // Aᵀ = (P⁻)⁻¹ Φ P⁺, P⁻ symmetric positive definite.
-        let rhs = nx.phi * cps[c].p_plus;
-        let at = match nx.p_minus.cholesky() {
+        let rhs = next.phi * cur.p_plus;
+        let at = match next.p_minus.cholesky() {
             Some(ch) => ch.solve(&rhs),
             // Semi-definite (a state without uncertainty): the general solve, rare enough to
             // take in dynamic storage.
             None => {
-                let x = nalgebra::DMatrix::from_column_slice(N, N, nx.p_minus.as_slice())
+                let x = nalgebra::DMatrix::from_column_slice(N, N, next.p_minus.as_slice())
                     .lu()
                     .solve(&nalgebra::DMatrix::from_column_slice(N, N, rhs.as_slice()))
                     .ok_or_else(|| {
@@ -736,47 +926,116 @@ fn rts<const N: usize>(samples: &mut [NavSample], cps: &[Checkpoint<N>]) -> Resu
             }
         };
         let a = at.transpose();
-        s[c] = a * (nx.dx + s[c + 1]);
-        let pc = cps[c].p_plus + a * (ps[c + 1] - nx.p_minus) * at;
-        ps[c] = (pc + pc.transpose()) * 0.5;
+        let s_c = a * (next.dx + s_next);
+        let pc = cur.p_plus + a * (ps_next - next.p_minus) * at;
+        let ps_c = (pc + pc.transpose()) * 0.5;
+        put(&mut out, &cur, &s_c, &ps_c)?;
+        (next, s_next, ps_next) = (cur, s_c, ps_c);
     }
-    for c in 0..n {
-        let mut st = samples[cps[c].idx].state();
-        correct_state(&mut st, &s[c]);
-        samples[cps[c].idx] = NavSample::from_state(&st, Some(sample_std(&ps[c], &st.att)));
-        if c + 1 == n {
-            break;
+    Ok(out)
+}
+
+/// A checkpoint's row of [`backward`]'s output.
+struct Smoothed {
+    idx: usize,
+    t: f64,
+    s: VecN<9>,
+    ps: Mat9,
+    end: VecN<9>,
+}
+
+impl Smoothed {
+    fn load(from: &mut Spill, k: usize) -> Result<Self, NavError> {
+        let mut r = [0.0; SMOOTHED_WIDTH];
+        from.get(k, &mut r)?;
+        Ok(Smoothed {
+            idx: r[0] as usize,
+            t: r[1],
+            s: VecN::<9>::from_column_slice(&r[2..11]),
+            ps: Mat9::from_column_slice(&r[11..92]),
+            end: VecN::<9>::from_column_slice(&r[92..101]),
+        })
+    }
+}
+
+/// The forward samples corrected by the smoothed errors, into `sink` in order: at each
+/// checkpoint its own error; between checkpoints the error relative to the forward
+/// trajectory goes linearly in time from `s_c` (after the reset at c) to `dx_{c+1} + s_{c+1}`
+/// (before the update at c+1), the covariance from `P_c` to `P_{c+1}`.
+fn apply_smoothed(
+    samples: &mut Spill,
+    mut smoothed: Spill,
+    sink: &mut dyn SampleSink,
+) -> Result<(), NavError> {
+    let n = smoothed.len();
+    // Rows are last checkpoint first.
+    let mut at = |c: usize| Smoothed::load(&mut smoothed, n - 1 - c);
+    let mut c = 0;
+    let mut cur = at(0)?;
+    let mut next = if n > 1 { Some(at(1)?) } else { None };
+    let mut failed = None;
+    samples.for_each(|i, row| {
+        if failed.is_some() {
+            return;
         }
-        // Between checkpoints: the error relative to the forward trajectory goes from s_c
-        // (after the reset at c) to dx_{c+1} + s_{c+1} (before the update at c+1).
-        let (i0, i1) = (cps[c].idx, cps[c + 1].idx);
-        let (t0, t1) = (samples[i0].t, samples[i1].t);
-        let end = cps[c + 1].dx + s[c + 1];
-        for sample in samples.iter_mut().take(i1).skip(i0 + 1) {
-            let a = (sample.t - t0) / (t1 - t0);
-            let e = s[c] * (1.0 - a) + end * a;
-            let pc = ps[c] * (1.0 - a) + ps[c + 1] * a;
+        let sample = load_sample(row);
+        let r = (|| -> Result<NavSample, NavError> {
+            if next.as_ref().is_some_and(|x| x.idx == i) {
+                c += 1;
+                cur = next.take().expect("checked");
+                next = if c + 1 < n { Some(at(c + 1)?) } else { None };
+            }
             let mut st = sample.state();
+            if i == cur.idx {
+                correct_state(&mut st, &cur.s);
+                return Ok(NavSample::from_state(&st, Some(sample_std(&cur.ps, &st.att))));
+            }
+            let nx = next.as_ref().ok_or_else(|| {
+                NavError::Numerical(format!("smoother: sample {i} after the last checkpoint"))
+            })?;
+            let a = (sample.t - cur.t) / (nx.t - cur.t);
+            let e = cur.s * (1.0 - a) + nx.end * a;
+            let pc = cur.ps * (1.0 - a) + nx.ps * a;
             correct_state(&mut st, &e);
-            *sample = NavSample::from_state(&st, Some(sample_std(&pc, &st.att)));
+            Ok(NavSample::from_state(&st, Some(sample_std(&pc, &st.att))))
+        })()
+        .and_then(|s| sink.push(s));
+        if let Err(e) = r {
+            failed = Some(e);
         }
-    }
-    Ok(())
+    })?;
+    failed.map_or(Ok(()), Err)
 }
 
 /// Pure strapdown INS from `init` (no aiding): the drift baseline.
 pub fn run_ins(imu: &[IncrementSample], init: &InitialState) -> Result<Vec<NavSample>, NavError> {
-    let start = imu.partition_point(|s| s.t <= init.state.t);
-    let mut mech = match start {
-        0 => vimu_core::Mechanizer::new(init.state),
-        k => vimu_core::Mechanizer::with_previous_increment(init.state, imu[k - 1]),
-    };
-    let mut out = vec![NavSample::from_state(&init.state, None)];
-    for s in &imu[start..] {
-        let st = mech.update(s)?;
-        out.push(NavSample::from_state(st, None));
-    }
+    let mut out = Vec::with_capacity(imu.len() + 1);
+    run_ins_into(&mut imu.iter().map(|s| Ok(*s)), init, &mut out)?;
     Ok(out)
+}
+
+/// [`run_ins`] on a stream of increments into `sink`.
+pub fn run_ins_into(imu: ImuSource, init: &InitialState, sink: &mut dyn SampleSink) -> Result<(), NavError> {
+    sink.push(NavSample::from_state(&init.state, None))?;
+    let mut before = None;
+    let mut mech = None;
+    for s in imu {
+        let s = s?;
+        if mech.is_none() {
+            if s.t <= init.state.t {
+                before = Some(s);
+                continue;
+            }
+            mech = Some(match before {
+                None => vimu_core::Mechanizer::new(init.state),
+                Some(b) => vimu_core::Mechanizer::with_previous_increment(init.state, b),
+            });
+        }
+        if let Some(m) = &mut mech {
+            sink.push(NavSample::from_state(m.update(&s)?, None))?;
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

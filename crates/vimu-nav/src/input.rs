@@ -104,7 +104,35 @@ pub fn prepare(
             imu.len()
         )));
     }
-    for (k, s) in imu.iter().enumerate() {
+    let mut check = ImuCheck::new(cfg);
+    for s in &imu {
+        check.sample(s)?;
+    }
+    let (gnss, repairs) = prepare_gnss(gnss, imu[0].t, imu[imu.len() - 1].t, cfg)?;
+    Ok(Prepared { imu, gnss, repairs })
+}
+
+/// The checks of [`prepare`] on IMU samples that come one at a time.
+#[derive(Clone, Debug)]
+pub struct ImuCheck {
+    max_gap_s: f64,
+    k: usize,
+    last_t: f64,
+}
+
+impl ImuCheck {
+    pub fn new(cfg: &InputConfig) -> Self {
+        ImuCheck {
+            max_gap_s: cfg.max_imu_gap_s,
+            k: 0,
+            last_t: f64::NAN,
+        }
+    }
+
+    /// Checks the next sample: finite, a positive interval, a stamp after the previous one
+    /// and no longer after it than the accepted gap.
+    pub fn sample(&mut self, s: &IncrementSample) -> Result<(), NavError> {
+        let k = self.k;
         let finite = s.t.is_finite()
             && s.dt.is_finite()
             && s.dtheta.iter().chain(s.dvel.iter()).all(|v| v.is_finite());
@@ -115,25 +143,35 @@ pub fn prepare(
             )));
         }
         if k > 0 {
-            let gap = s.t - imu[k - 1].t;
+            let gap = s.t - self.last_t;
             if gap <= 0.0 {
                 return Err(NavError::Input(format!(
                     "IMU sample {k}: time {} s does not increase on {} s (duplicated or unordered stamps)",
-                    s.t,
-                    imu[k - 1].t
+                    s.t, self.last_t
                 )));
             }
-            if gap > cfg.max_imu_gap_s {
+            if gap > self.max_gap_s {
                 return Err(NavError::Input(format!(
                     "IMU gap of {gap:.3} s after t = {} s (longer than the {} s accepted)",
-                    imu[k - 1].t,
-                    cfg.max_imu_gap_s
+                    self.last_t, self.max_gap_s
                 )));
             }
         }
+        self.k += 1;
+        self.last_t = s.t;
+        Ok(())
     }
+}
+
+/// The GNSS part of [`prepare`] for an IMU spanning `t0..=t1`: the fixes checked, sorted,
+/// without repeated stamps, inside the span, with the repairs made.
+pub fn prepare_gnss(
+    mut gnss: Vec<GnssFix>,
+    t0: f64,
+    t1: f64,
+    cfg: &InputConfig,
+) -> Result<(Vec<GnssFix>, Vec<String>), NavError> {
     let mut repairs = Vec::new();
-    let mut gnss = gnss;
     if gnss.is_empty() {
         return Err(NavError::Input("no GNSS fixes".into()));
     }
@@ -152,7 +190,6 @@ pub fn prepare(
             n0 - gnss.len()
         ));
     }
-    let (t0, t1) = (imu[0].t, imu[imu.len() - 1].t);
     let (g0, g1) = (gnss[0].t, gnss[gnss.len() - 1].t);
     if g1 < t0 || g0 > t1 {
         return Err(NavError::Input(format!(
@@ -203,7 +240,7 @@ pub fn prepare(
             cfg.default_gnss_std_m.unwrap_or_default()
         ));
     }
-    Ok(Prepared { imu, gnss, repairs })
+    Ok((gnss, repairs))
 }
 
 /// GNSS outage windows `[start, end)`: `length_s` at the end of every `every_s` counted from
@@ -250,6 +287,26 @@ pub struct InitialState {
     pub imu_errors: ImuErrors,
 }
 
+/// The fix a moving-start alignment of an IMU starting at `t0` uses: the first with
+/// `min_speed` of horizontal speed more than 0.5 s after `t0`. The alignment reads the IMU up
+/// to 0.5 s after it.
+pub fn alignment_fix(t0: f64, gnss: &[GnssFix], min_speed: f64) -> Option<usize> {
+    (0..gnss.len()).find(|&k| {
+        gnss_velocity(gnss, k).is_some_and(|v| v.x.hypot(v.y) >= min_speed) && gnss[k].t > t0 + 0.5
+    })
+}
+
+/// A fix's velocity, or the central difference of its neighbours' positions.
+fn gnss_velocity(gnss: &[GnssFix], k: usize) -> Option<Vector3<f64>> {
+    if let Some(v) = gnss[k].vel_ned {
+        return Some(v);
+    }
+    let (a, b) = (gnss.get(k.checked_sub(1)?)?, gnss.get(k + 1)?);
+    let pa = Geodetic::new(a.lat, a.lon, a.h);
+    let d = ned_offset(&pa, &Geodetic::new(b.lat, b.lon, b.h));
+    Some(d / (b.t - a.t))
+}
+
 /// Moving-start alignment: at the first GNSS fix with at least `min_speed` m/s of horizontal
 /// speed (velocity from the fix, or from the neighbouring fixes), yaw from the GNSS course,
 /// roll and pitch from levelling the mean specific force over ±0.5 s (the vehicle's own
@@ -260,22 +317,12 @@ pub fn align_moving(
     lever_arm: &Vector3<f64>,
     min_speed: f64,
 ) -> Result<InitialState, NavError> {
-    let vel_at = |k: usize| -> Option<Vector3<f64>> {
-        if let Some(v) = gnss[k].vel_ned {
-            return Some(v);
-        }
-        let (a, b) = (gnss.get(k.checked_sub(1)?)?, gnss.get(k + 1)?);
-        let pa = Geodetic::new(a.lat, a.lon, a.h);
-        let d = ned_offset(&pa, &Geodetic::new(b.lat, b.lon, b.h));
-        Some(d / (b.t - a.t))
-    };
-    let k = (0..gnss.len())
-        .find(|&k| vel_at(k).is_some_and(|v| v.x.hypot(v.y) >= min_speed) && gnss[k].t > imu[0].t + 0.5)
-        .ok_or_else(|| {
-            NavError::Input(format!(
-                "no GNSS fix with {min_speed} m/s of horizontal speed: cannot align a moving start"
-            ))
-        })?;
+    let vel_at = |k: usize| gnss_velocity(gnss, k);
+    let k = alignment_fix(imu.first().map_or(f64::NAN, |s| s.t), gnss, min_speed).ok_or_else(|| {
+        NavError::Input(format!(
+            "no GNSS fix with {min_speed} m/s of horizontal speed: cannot align a moving start"
+        ))
+    })?;
     let fix = &gnss[k];
     let vel = vel_at(k).unwrap_or_default();
     let win: Vec<&IncrementSample> = imu.iter().filter(|s| (s.t - fix.t).abs() <= 0.5).collect();

@@ -7,10 +7,11 @@ use std::path::{Path, PathBuf};
 use vimu_io::ImuRole;
 
 use crate::pipeline::{
-    ImuChoice, InitMode, RunResult, RunSpec, Scenario, Solver, VehicleOptions, load_profile,
+    ImuChoice, InitMode, RunSpec, RunSummary, Scenario, Solver, VehicleOptions, load_profile,
     scenario_from_sequence_as, write_outputs,
 };
 use crate::recording::{HeadingOffsetSetting, RecordingConfig, scenario_from_files};
+use crate::stream::SequenceStream;
 use crate::{BiasMapping, EarthHandling, ImuStochastic, InputConfig, NavError, SolveMode};
 
 /// Where the data come from.
@@ -67,11 +68,10 @@ pub struct NavJob {
     pub profiles: PathBuf,
 }
 
-/// What a job did: the scenario as run, the run's settings and result.
+/// What a job did: the run's settings and what it found.
 pub struct JobOutcome {
-    pub scenario: Scenario,
     pub spec: RunSpec,
-    pub result: RunResult,
+    pub summary: RunSummary,
 }
 
 impl NavJob {
@@ -103,11 +103,25 @@ impl NavJob {
     /// as the command that started it. Repairs and the heading estimate are reported on
     /// standard error as they happen.
     pub fn run(&self, out: &Path, command: &str) -> Result<JobOutcome, NavError> {
+        if let Source::Sequence { dir, imu, geometry } = &self.source
+            && crate::stream::streams(self.solver)
+        {
+            // A sequence's EKF or INS never needs the whole sequence in memory.
+            let seq = SequenceStream::open_default(dir, imu, *geometry, &self.input)?;
+            for r in &seq.repairs {
+                eprintln!("repaired: {r}");
+            }
+            let (model, model_name) = self.filter_model(None)?;
+            let spec = self.spec(model, seq.has_truth());
+            let manifest = self.manifest(command, &spec, &model_name, None);
+            let summary = seq.run(&spec, out, &manifest)?;
+            return Ok(JobOutcome { spec, summary });
+        }
         let (mut scn, heading) = self.scenario()?;
         for r in &scn.repairs {
             eprintln!("repaired: {r}");
         }
-        let (model, model_name) = self.filter_model(&scn)?;
+        let (model, model_name) = self.filter_model(scn.model)?;
         let heading_note = match heading {
             HeadingOffsetSetting::Given(d) => (d != 0.0).then(|| format!("given {d} deg")),
             HeadingOffsetSetting::Estimate => {
@@ -117,12 +131,22 @@ impl NavJob {
                 Some(note)
             }
         };
-        let init = self.init.unwrap_or(if scn.truth.is_some() {
+        let spec = self.spec(model, scn.truth.is_some());
+        let result = crate::pipeline::run(&scn, &spec)?;
+        let manifest = self.manifest(command, &spec, &model_name, heading_note);
+        let summary = write_outputs(out, &scn, &result, &manifest)?;
+        Ok(JobOutcome { spec, summary })
+    }
+
+    /// The run's settings; the start from the truth where there is truth, else from GNSS,
+    /// unless told.
+    fn spec(&self, model: ImuStochastic, has_truth: bool) -> RunSpec {
+        let init = self.init.unwrap_or(if has_truth {
             InitMode::Truth
         } else {
             InitMode::Gnss
         });
-        let spec = RunSpec {
+        RunSpec {
             solver: self.solver,
             model,
             init,
@@ -131,8 +155,17 @@ impl NavJob {
             smoother_mode: self.smoother_mode,
             earth: self.earth,
             vehicle: self.vehicle,
-        };
-        let result = crate::pipeline::run(&scn, &spec)?;
+        }
+    }
+
+    /// What `run.json` records of the run's settings.
+    fn manifest(
+        &self,
+        command: &str,
+        spec: &RunSpec,
+        model_name: &str,
+        heading_note: Option<String>,
+    ) -> Vec<(&'static str, String)> {
         let bias_model = match &self.model {
             ModelChoice::Profile { mapping, .. }
             | ModelChoice::Default {
@@ -146,24 +179,18 @@ impl NavJob {
             } => role_name(*g),
             _ => "own",
         };
-        let manifest = [
+        vec![
             ("command", command.to_string()),
             ("solver", self.solver.name().into()),
-            ("error_model", model_name),
+            ("error_model", model_name.to_string()),
             ("bias_model", bias_model.into()),
-            ("init", format!("{init:?}")),
+            ("init", format!("{:?}", spec.init)),
             ("geometry", geometry.into()),
             ("heading_offset", heading_note.unwrap_or_else(|| "none".into())),
             ("outage", format!("{:?}", spec.outage)),
             ("vehicle_constraints", spec.vehicle.label()),
             ("version", env!("CARGO_PKG_VERSION").to_string()),
-        ];
-        write_outputs(out, &scn, &result, &manifest)?;
-        Ok(JobOutcome {
-            scenario: scn,
-            spec,
-            result,
-        })
+        ]
     }
 
     /// The scenario and the configuration's heading-offset setting.
@@ -189,12 +216,12 @@ impl NavJob {
     }
 
     /// The filter's model and the name `run.json` records for it.
-    fn filter_model(&self, scn: &Scenario) -> Result<(ImuStochastic, String), NavError> {
+    fn filter_model(&self, config_model: Option<ImuStochastic>) -> Result<(ImuStochastic, String), NavError> {
         let profile = |name: &str, mapping| {
             let p = load_profile(name, &self.profiles)?;
             Ok((ImuStochastic::from_profile_with(&p, mapping), name.to_string()))
         };
-        match (&self.model, scn.model, &self.source) {
+        match (&self.model, config_model, &self.source) {
             (ModelChoice::Profile { name, mapping }, _, _) => profile(name, *mapping),
             (ModelChoice::Default { mapping: None }, Some(m), _) => Ok((m, "config".into())),
             (ModelChoice::Default { mapping: Some(_) }, Some(_), _) => Err(NavError::Input(

@@ -28,12 +28,15 @@ pub mod heading;
 pub mod input;
 pub mod job;
 pub mod metrics;
+pub mod output;
 pub mod pipeline;
 pub mod recording;
 pub mod sim;
 pub mod smoother;
 pub mod solution;
+mod spill;
 pub mod stochastic;
+pub mod stream;
 
 pub use constraints::{Constraints, Nhc, Odometer, OdometerSample, Zupt};
 pub use ekf::{EkfConfig, EkfOutput, run_ekf, run_ins};

@@ -36,10 +36,14 @@ pub fn shift_point(samples: &[NavSample], lever: &Vector3<f64>) -> Vec<NavSample
 
 /// [`shift_point`] without a copy: a long solution is moved where it is.
 pub fn shift_point_in_place(samples: &mut [NavSample], lever: &Vector3<f64>) {
-    if lever.norm() == 0.0 {
-        return;
-    }
     for s in samples {
+        shift_sample(s, lever);
+    }
+}
+
+/// One sample moved `lever` (body frame) away.
+pub fn shift_sample(s: &mut NavSample, lever: &Vector3<f64>) {
+    if lever.norm() != 0.0 {
         s.pos = from_ned_offset(&s.pos, &(s.att * lever)).unwrap_or(s.pos);
     }
 }
@@ -95,22 +99,11 @@ impl ErrorSeries {
             let Some(s) = interpolate(solution, tr.t) else {
                 continue;
             };
-            let d = enu_offset(&Geodetic::new(tr.lat, tr.lon, tr.h), &s.pos);
-            let e = Euler::from_quat(&s.att);
             out.t.push(tr.t);
-            out.err.push([
-                d.x,
-                d.y,
-                d.z,
-                angle_diff(e.yaw, tr.yaw).to_degrees(),
-                angle_diff(e.pitch, tr.pitch).to_degrees(),
-                angle_diff(e.roll, tr.roll).to_degrees(),
-            ]);
+            out.err.push(error_at(&s, tr));
         }
         if out.t.is_empty() {
-            return Err(NavError::Input(
-                "solution and truth do not overlap in time: no error can be computed".into(),
-            ));
+            return Err(no_overlap());
         }
         Ok(out)
     }
@@ -130,16 +123,30 @@ impl ErrorSeries {
     }
 
     pub fn stats(&self) -> Stats {
-        let n = self.err.len() as f64;
-        let mut s = Stats::default();
-        for a in 0..6 {
-            s.rms[a] = (self.err.iter().map(|e| e[a] * e[a]).sum::<f64>() / n).sqrt();
-            let sorted = self.sorted_abs(a);
-            s.max[a] = *sorted.last().unwrap_or(&0.0);
-            s.cep95[a] = percentile(&sorted, 0.95);
+        let mut sq = [0.0; 6];
+        for (a, q) in sq.iter_mut().enumerate() {
+            *q = self.err.iter().map(|e| e[a] * e[a]).sum::<f64>();
         }
-        s
+        Stats::of(&sq, self.err.len(), |a| Ok(self.sorted_abs(a))).unwrap_or_default()
     }
+}
+
+/// The error of a solution sample `s` against the truth sample `tr` at its time.
+pub fn error_at(s: &NavSample, tr: &TruthSample) -> [f64; 6] {
+    let d = enu_offset(&Geodetic::new(tr.lat, tr.lon, tr.h), &s.pos);
+    let e = Euler::from_quat(&s.att);
+    [
+        d.x,
+        d.y,
+        d.z,
+        angle_diff(e.yaw, tr.yaw).to_degrees(),
+        angle_diff(e.pitch, tr.pitch).to_degrees(),
+        angle_diff(e.roll, tr.roll).to_degrees(),
+    ]
+}
+
+pub(crate) fn no_overlap() -> NavError {
+    NavError::Input("solution and truth do not overlap in time: no error can be computed".into())
 }
 
 /// The `q` quantile of sorted values, linear between order statistics (CEP95 as the peers
@@ -154,15 +161,24 @@ pub struct Stats {
     pub cep95: [f64; 6],
 }
 
-fn axes_json(v: &[f64; 6]) -> serde_json::Value {
-    let mut m = serde_json::Map::new();
-    for (k, x) in AXES.iter().zip(v) {
-        m.insert((*k).to_string(), serde_json::json!(x));
-    }
-    serde_json::Value::Object(m)
-}
-
 impl Stats {
+    /// The statistics of `n` epochs from each axis's sum of squared errors and its sorted
+    /// absolute errors (`sorted(axis)`, asked for one axis at a time).
+    pub fn of(
+        sq_sums: &[f64; 6],
+        n: usize,
+        mut sorted: impl FnMut(usize) -> Result<Vec<f64>, NavError>,
+    ) -> Result<Stats, NavError> {
+        let mut s = Stats::default();
+        for (a, q) in sq_sums.iter().enumerate() {
+            s.rms[a] = (q / n as f64).sqrt();
+            let v = sorted(a)?;
+            s.max[a] = *v.last().unwrap_or(&0.0);
+            s.cep95[a] = percentile(&v, 0.95);
+        }
+        Ok(s)
+    }
+
     /// The RMS row as one console line.
     pub fn rms_line(&self) -> String {
         let r = &self.rms;
@@ -184,6 +200,14 @@ impl Stats {
     pub fn rows(&self) -> [(&'static str, [f64; 6]); 3] {
         [("RMS", self.rms), ("MAX", self.max), ("CEP95", self.cep95)]
     }
+}
+
+fn axes_json(v: &[f64; 6]) -> serde_json::Value {
+    let mut m = serde_json::Map::new();
+    for (k, x) in AXES.iter().zip(v) {
+        m.insert((*k).to_string(), serde_json::json!(x));
+    }
+    serde_json::Value::Object(m)
 }
 
 /// `1 - |new| / |base|` on three per-axis values (a fraction; 0.617 is 61.7 %).
@@ -308,19 +332,35 @@ pub fn outage_errors(
     outages: &[(f64, f64)],
     lever: &Vector3<f64>,
 ) -> Vec<(f64, f64, f64)> {
-    outages
-        .iter()
-        .filter_map(|&(a, b)| {
-            let fix = gnss.iter().rev().find(|f| f.t >= a && f.t < b)?;
+    outage_fixes(gnss, outages)
+        .into_iter()
+        .filter_map(|(a, b, fix)| {
             // Only the two samples the interpolation uses are moved, each as shift_point
             // moves it: the same numbers as moving the whole solution, without its copy.
             let k = solution.partition_point(|s| s.t < fix.t);
             let near = &solution[k.saturating_sub(1)..(k + 1).min(solution.len())];
-            let s = interpolate(&shift_point(near, lever), fix.t)?;
-            let d = enu_offset(&Geodetic::new(fix.lat, fix.lon, fix.h), &s.pos);
-            Some((a, b, d.x.hypot(d.y)))
+            Some((a, b, horizontal_error_at(near, fix, lever)?))
         })
         .collect()
+}
+
+/// The last fix of each outage that has one: `(start, end, fix)`.
+pub fn outage_fixes<'g>(
+    gnss: &'g [vimu_io::GnssFix],
+    outages: &[(f64, f64)],
+) -> Vec<(f64, f64, &'g vimu_io::GnssFix)> {
+    outages
+        .iter()
+        .filter_map(|&(a, b)| Some((a, b, gnss.iter().rev().find(|f| f.t >= a && f.t < b)?)))
+        .collect()
+}
+
+/// The horizontal error against `fix` of the solution interpolated from `near` (the sample
+/// before the fix and the first at or after it) moved by `lever`.
+pub fn horizontal_error_at(near: &[NavSample], fix: &vimu_io::GnssFix, lever: &Vector3<f64>) -> Option<f64> {
+    let s = interpolate(&shift_point(near, lever), fix.t)?;
+    let d = enu_offset(&Geodetic::new(fix.lat, fix.lon, fix.h), &s.pos);
+    Some(d.x.hypot(d.y))
 }
 
 #[cfg(test)]

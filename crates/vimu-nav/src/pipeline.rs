@@ -16,14 +16,15 @@ use vimu_core::{Euler, IncrementSample, NavState};
 use vimu_io::{GnssFix, ImuRole, Sequence, TruthSample};
 
 use crate::constraints::{Constraints, Nhc, Odometer, OdometerSample, Zupt};
+use crate::ekf::SampleSink;
 use crate::input::{
     InitialState, InputConfig, align_moving, mounting_dcm, outage_windows, prepare, to_vehicle_frame,
 };
 use crate::metrics::{ErrorSeries, Stats, Table, as_truth, compare, outage_errors, shift_point_in_place};
+use crate::output::{RunWriter, TruthSource, write, write_error_plots};
 use crate::smoother::{EarthHandling, SmootherConfig, run_smoother};
-use crate::solution::{NavSample, write_solution};
+use crate::solution::NavSample;
 use crate::{EkfConfig, ImuStochastic, NavError, SolveMode, run_ekf, run_ins};
-use vimu_report::{Figure, Panel, Series};
 
 /// Which solver.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -136,19 +137,34 @@ impl VehicleOptions {
 
     /// The filter's constraints for a scenario: the odometer needs the scenario's samples.
     pub fn constraints(&self, s: &Scenario) -> Result<Constraints, NavError> {
+        self.constraints_for(
+            s.axle_point,
+            s.odometer.as_ref(),
+            s.imu[0].t,
+            s.imu[s.imu.len() - 1].t,
+        )
+    }
+
+    /// The same for an IMU spanning `t0..=t1` with the vehicle's `axle_point` and odometer.
+    pub fn constraints_for(
+        &self,
+        axle_point: Vector3<f64>,
+        odometer: Option<&WheelSpeeds>,
+        t0: f64,
+        t1: f64,
+    ) -> Result<Constraints, NavError> {
         let mut c = Constraints {
-            nhc: self.nhc.then(|| Nhc::at(s.axle_point)),
+            nhc: self.nhc.then(|| Nhc::at(axle_point)),
             zupt: self.zupt.then(Zupt::default),
             ..Constraints::default()
         };
         if self.odometer {
-            let w = s.odometer.as_ref().ok_or_else(|| {
+            let w = odometer.ok_or_else(|| {
                 NavError::Input(
                     "--odometer needs wheel speeds: a sequence with [odometer] in meta.toml, or [odometer] file in --config"
                         .into(),
                 )
             })?;
-            let (t0, t1) = (s.imu[0].t, s.imu[s.imu.len() - 1].t);
             if !w.samples.iter().any(|x| x.t >= t0 && x.t <= t1) {
                 return Err(NavError::Input(format!(
                     "--odometer: no wheel-speed sample within the IMU's span {t0:.3}..{t1:.3} s (the odometer's stamps must be on the GNSS time scale; [odometer] time_offset_s shifts them)"
@@ -211,88 +227,131 @@ pub fn scenario_from_sequence_as(
     told: Option<ImuRole>,
     input: &InputConfig,
 ) -> Result<Scenario, NavError> {
-    let seq = Sequence::open(dir).map_err(io)?;
-    let entry_of = |r: ImuRole| {
-        seq.imu_entry(r)
-            .cloned()
-            .ok_or_else(|| NavError::Input(format!("sequence {} has no {r:?} IMU", dir.display())))
-    };
-    let (stamps, path) = match choice {
-        ImuChoice::Role(r) => {
-            let e = entry_of(*r)?;
-            let p = seq.path_of(&e.file);
-            (e, p)
-        }
-        ImuChoice::File(f) => {
-            let e = seq
-                .imu_entry(ImuRole::Lowcost)
-                .or_else(|| seq.meta.imu.first())
-                .ok_or_else(|| NavError::Input(format!("sequence {} names no IMU", dir.display())))?;
-            (e.clone(), f.clone())
-        }
-    };
-    let told_entry = match told {
-        Some(r) => entry_of(r)?,
-        None => stamps.clone(),
-    };
-    // Where the processed IMU really is: a role's own entry; a file is where it is said to be.
-    let real = match choice {
-        ImuChoice::Role(_) => stamps.clone(),
-        ImuChoice::File(_) => told_entry.clone(),
-    };
-    let series = vimu_io::read_imu(&path).map_err(io)?;
+    let parts = SequenceParts::open(dir, choice, told)?;
+    let series = vimu_io::read_imu(&parts.imu_path).map_err(io)?;
     let incs = series
-        .to_increments(1.0 / seq.meta.rate_hz)
-        .map_err(|e| NavError::Input(format!("{}: {e}", path.display())))?;
-    let c = mounting_dcm(&[told_entry.mounting_rpy_deg]);
-    let imu = to_vehicle_frame(&incs, &c, stamps.time_offset_s);
-    let gnss_entry = seq
-        .meta
-        .gnss
-        .as_ref()
-        .ok_or_else(|| NavError::Input(format!("sequence {} has no GNSS", dir.display())))?;
-    let gnss = seq.read_gnss().map_err(io)?.unwrap_or_default();
-    let imu_lever = Vector3::from(told_entry.lever_arm_m);
-    let ant = Vector3::from(gnss_entry.antenna_lever_arm_m);
-    let (truth, point) = match seq.truth_point() {
-        Some((arm, _)) => (seq.read_truth().map_err(io)?, Vector3::from(arm)),
-        None => (None, Vector3::zeros()),
+        .to_increments(1.0 / parts.rate_hz)
+        .map_err(|e| NavError::Input(format!("{}: {e}", parts.imu_path.display())))?;
+    let imu = to_vehicle_frame(&incs, &parts.c, parts.time_offset_s);
+    let truth = match &parts.truth_path {
+        Some(p) => Some(vimu_io::read_truth(p).map_err(io)?),
+        None => None,
     };
-    let misinformed =
-        real.mounting_rpy_deg != told_entry.mounting_rpy_deg || real.lever_arm_m != told_entry.lever_arm_m;
-    let true_geometry = misinformed.then(|| TrueGeometry {
-        to_vehicle: mounting_dcm(&[real.mounting_rpy_deg]) * c.transpose(),
-        imu_from_point: Vector3::from(real.lever_arm_m) - point,
-    });
-    let p = prepare(imu, gnss, input)?;
-    let (axle_point, odometer) = match &seq.meta.odometer {
-        Some(o) => {
-            let point = Vector3::from(o.lever_arm_m) - imu_lever;
-            let samples = seq.read_odometer().map_err(io)?.unwrap_or_default();
-            (
-                point,
-                Some(WheelSpeeds {
-                    samples,
-                    point,
-                    std: o.std_m_s,
-                }),
-            )
-        }
-        None => (-imu_lever, None),
-    };
+    let p = prepare(imu, parts.gnss, input)?;
     Ok(Scenario {
         imu: p.imu,
         gnss: p.gnss,
-        lever_arm: ant - imu_lever,
-        output_point: point - imu_lever,
+        lever_arm: parts.lever_arm,
+        output_point: parts.output_point,
         truth,
-        true_geometry,
+        true_geometry: parts.true_geometry,
         repairs: p.repairs,
         model: None,
-        align_min_speed: 3.0,
-        axle_point,
-        odometer,
+        align_min_speed: SEQUENCE_ALIGN_MIN_SPEED,
+        axle_point: parts.axle_point,
+        odometer: parts.odometer,
     })
+}
+
+/// Minimum GNSS speed for a moving-start alignment on a sequence, m/s.
+pub(crate) const SEQUENCE_ALIGN_MIN_SPEED: f64 = 3.0;
+
+/// What a sequence folder says of a run but its IMU and truth samples: the files, the
+/// geometry, the fixes as read and the odometer ([`scenario_from_sequence_as`]).
+pub(crate) struct SequenceParts {
+    pub imu_path: PathBuf,
+    /// The told mounting: IMU axes to the vehicle body frame.
+    pub c: nalgebra::Matrix3<f64>,
+    pub time_offset_s: f64,
+    pub rate_hz: f64,
+    pub gnss: Vec<GnssFix>,
+    pub lever_arm: Vector3<f64>,
+    pub output_point: Vector3<f64>,
+    pub true_geometry: Option<TrueGeometry>,
+    pub axle_point: Vector3<f64>,
+    pub odometer: Option<WheelSpeeds>,
+    pub truth_path: Option<PathBuf>,
+}
+
+impl SequenceParts {
+    pub(crate) fn open(dir: &Path, choice: &ImuChoice, told: Option<ImuRole>) -> Result<Self, NavError> {
+        let seq = Sequence::open(dir).map_err(io)?;
+        let entry_of = |r: ImuRole| {
+            seq.imu_entry(r)
+                .cloned()
+                .ok_or_else(|| NavError::Input(format!("sequence {} has no {r:?} IMU", dir.display())))
+        };
+        let (stamps, path) = match choice {
+            ImuChoice::Role(r) => {
+                let e = entry_of(*r)?;
+                let p = seq.path_of(&e.file);
+                (e, p)
+            }
+            ImuChoice::File(f) => {
+                let e = seq
+                    .imu_entry(ImuRole::Lowcost)
+                    .or_else(|| seq.meta.imu.first())
+                    .ok_or_else(|| NavError::Input(format!("sequence {} names no IMU", dir.display())))?;
+                (e.clone(), f.clone())
+            }
+        };
+        let told_entry = match told {
+            Some(r) => entry_of(r)?,
+            None => stamps.clone(),
+        };
+        // Where the processed IMU really is: a role's own entry; a file is where it is said to be.
+        let real = match choice {
+            ImuChoice::Role(_) => stamps.clone(),
+            ImuChoice::File(_) => told_entry.clone(),
+        };
+        let c = mounting_dcm(&[told_entry.mounting_rpy_deg]);
+        let gnss_entry = seq
+            .meta
+            .gnss
+            .as_ref()
+            .ok_or_else(|| NavError::Input(format!("sequence {} has no GNSS", dir.display())))?;
+        let gnss = seq.read_gnss().map_err(io)?.unwrap_or_default();
+        let imu_lever = Vector3::from(told_entry.lever_arm_m);
+        let ant = Vector3::from(gnss_entry.antenna_lever_arm_m);
+        let (truth_path, point) = match (seq.truth_point(), &seq.meta.truth) {
+            (Some((arm, _)), Some(t)) => (Some(seq.path_of(&t.file)), Vector3::from(arm)),
+            _ => (None, Vector3::zeros()),
+        };
+        let misinformed = real.mounting_rpy_deg != told_entry.mounting_rpy_deg
+            || real.lever_arm_m != told_entry.lever_arm_m;
+        let true_geometry = misinformed.then(|| TrueGeometry {
+            to_vehicle: mounting_dcm(&[real.mounting_rpy_deg]) * c.transpose(),
+            imu_from_point: Vector3::from(real.lever_arm_m) - point,
+        });
+        let (axle_point, odometer) = match &seq.meta.odometer {
+            Some(o) => {
+                let point = Vector3::from(o.lever_arm_m) - imu_lever;
+                let samples = seq.read_odometer().map_err(io)?.unwrap_or_default();
+                (
+                    point,
+                    Some(WheelSpeeds {
+                        samples,
+                        point,
+                        std: o.std_m_s,
+                    }),
+                )
+            }
+            None => (-imu_lever, None),
+        };
+        Ok(SequenceParts {
+            imu_path: path,
+            c,
+            time_offset_s: stamps.time_offset_s,
+            rate_hz: seq.meta.rate_hz,
+            gnss,
+            lever_arm: ant - imu_lever,
+            output_point: point - imu_lever,
+            true_geometry,
+            axle_point,
+            odometer,
+            truth_path,
+        })
+    }
 }
 
 /// A sensor profile by name (`lowcost` = `hguide-i300`, `reference` = `novatel-isa-100c`, any
@@ -360,18 +419,31 @@ pub struct RunResult {
 }
 
 fn truth_initial(s: &Scenario) -> Result<InitialState, NavError> {
-    let truth = s.truth.as_ref().ok_or_else(|| {
-        NavError::Input("--init truth needs truth: a sequence with truth.csv, or --truth FILE".into())
-    })?;
+    let truth = s.truth.as_ref().ok_or_else(no_truth_to_start)?;
     let t0 = s.imu[0].t;
-    let tr = truth
-        .iter()
-        .find(|x| x.t >= t0)
-        .ok_or_else(|| NavError::Input("truth ends before the IMU starts".into()))?;
+    let tr = truth.iter().find(|x| x.t >= t0).ok_or_else(truth_ends_early)?;
+    truth_initial_at(tr, s.true_geometry.as_ref(), &s.output_point)
+}
+
+pub(crate) fn no_truth_to_start() -> NavError {
+    NavError::Input("--init truth needs truth: a sequence with truth.csv, or --truth FILE".into())
+}
+
+pub(crate) fn truth_ends_early() -> NavError {
+    NavError::Input("truth ends before the IMU starts".into())
+}
+
+/// The truth start from the truth sample `tr` at the output point `output_point` (from the
+/// IMU, body frame), of an IMU at its told geometry or at `true_geometry`.
+pub(crate) fn truth_initial_at(
+    tr: &TruthSample,
+    true_geometry: Option<&TrueGeometry>,
+    output_point: &Vector3<f64>,
+) -> Result<InitialState, NavError> {
     let vehicle = Euler::new(tr.roll, tr.pitch, tr.yaw).to_quat();
     // The filter starts from the true state of the IMU it processes.
-    let (att, offset) = match &s.true_geometry {
-        None => (vehicle, vehicle * (-s.output_point)),
+    let (att, offset) = match true_geometry {
+        None => (vehicle, vehicle * (-output_point)),
         Some(g) => (
             vehicle
                 * nalgebra::UnitQuaternion::from_rotation_matrix(
@@ -459,11 +531,20 @@ pub fn run(s: &Scenario, spec: &RunSpec) -> Result<RunResult, NavError> {
     })
 }
 
-fn write(path: &Path, text: &str) -> Result<(), NavError> {
-    std::fs::write(path, text).map_err(|e| NavError::Io {
-        path: path.to_path_buf(),
-        what: e.to_string(),
-    })
+/// What a finished run says of itself: `run.json`, the console summary and the paper's
+/// tables read it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSummary {
+    pub samples: usize,
+    pub init: InitialState,
+    pub outages: Vec<(f64, f64)>,
+    /// `(start, end, horizontal error m)` at the end of each outage.
+    pub outage_errors: Vec<(f64, f64, f64)>,
+    pub stats: Option<Stats>,
+    pub seconds: f64,
+    pub gnss_used: usize,
+    pub constraint_updates: [usize; 3],
+    pub odometer_scale: Option<f64>,
 }
 
 /// Writes `solution.csv`, `metrics.json` (with truth), `outages.csv` (with outages), the plots
@@ -473,65 +554,47 @@ pub fn write_outputs(
     s: &Scenario,
     r: &RunResult,
     manifest: &[(&str, String)],
+) -> Result<RunSummary, NavError> {
+    let mut w = RunWriter::create(
+        out,
+        r.init.state.pos,
+        r.init.state.t,
+        &s.gnss,
+        s.lever_arm - s.output_point,
+        &r.outages,
+        s.truth.as_deref().map(TruthSource::Samples),
+    )?;
+    for x in &r.solution {
+        w.push(*x)?;
+    }
+    let written = w.finish()?;
+    let summary = RunSummary {
+        samples: written.samples,
+        init: r.init,
+        outages: r.outages.clone(),
+        outage_errors: written.outage_errors,
+        stats: written.stats,
+        seconds: r.seconds,
+        gnss_used: r.gnss_used,
+        constraint_updates: r.constraint_updates,
+        odometer_scale: r.odometer_scale,
+    };
+    write_run_json(out, &s.repairs, &summary, manifest)?;
+    Ok(summary)
+}
+
+/// `run.json`: the manifest's entries, the repairs, and the run's counts and timing.
+pub(crate) fn write_run_json(
+    out: &Path,
+    repairs: &[String],
+    r: &RunSummary,
+    manifest: &[(&str, String)],
 ) -> Result<(), NavError> {
-    std::fs::create_dir_all(out).map_err(|e| NavError::Io {
-        path: out.to_path_buf(),
-        what: e.to_string(),
-    })?;
-    write_solution(&out.join("solution.csv"), &r.solution)?;
-    let t0 = r.init.state.t;
-    if let (Some(st), Some(e)) = (&r.stats, &r.errors) {
-        write(&out.join("metrics.json"), &format!("{:#}\n", st.to_json()))?;
-        write_error_plots(out, &[("solution".to_string(), e.clone())], t0)?;
-    }
-    if !r.outages.is_empty() {
-        let mut csv = String::from("start_s,end_s,horizontal_error_m\n");
-        for (a, b, e) in &r.outage_errors {
-            // On the sequence's time scale, so runs of different IMUs line up.
-            csv.push_str(&format!("{a:.3},{b:.3},{e:.4}\n"));
-        }
-        write(&out.join("outages.csv"), &csv)?;
-    }
-    let origin = r.init.state.pos;
-    let mut traj = vec![Series::line(
-        "solution",
-        r.solution
-            .iter()
-            .map(|x| {
-                let d = vimu_core::earth::enu_offset(&origin, &x.pos);
-                (d.x, d.y)
-            })
-            .collect(),
-    )];
-    let fixes: Vec<(f64, f64)> = s
-        .gnss
-        .iter()
-        .map(|f| {
-            let d = vimu_core::earth::enu_offset(&origin, &vimu_core::Geodetic::new(f.lat, f.lon, f.h));
-            (d.x, d.y)
-        })
-        .collect();
-    traj.push(Series::scatter("GNSS", fixes));
-    if let Some(t) = &s.truth {
-        traj.push(Series::line(
-            "truth",
-            t.iter()
-                .map(|x| {
-                    let d =
-                        vimu_core::earth::enu_offset(&origin, &vimu_core::Geodetic::new(x.lat, x.lon, x.h));
-                    (d.x, d.y)
-                })
-                .collect(),
-        ));
-    }
-    let panel = Panel::new("Trajectory", "east (m)", "north (m)").equal_axes();
-    let panel = traj.into_iter().fold(panel, |p, s| p.with(s.thinned(MAX_POINTS)));
-    Figure::single(panel).save(&out.join("trajectory"))?;
     let mut m = serde_json::json!({});
     for (k, v) in manifest {
         m[*k] = serde_json::json!(v);
     }
-    m["repairs"] = serde_json::json!(s.repairs);
+    m["repairs"] = serde_json::json!(repairs);
     m["seconds"] = serde_json::json!(r.seconds);
     m["gnss_updates"] = serde_json::json!(r.gnss_used);
     let [nhc, zupt, odometer] = r.constraint_updates;
@@ -539,52 +602,9 @@ pub fn write_outputs(
     if let Some(k) = r.odometer_scale {
         m["odometer_scale_factor"] = serde_json::json!(k);
     }
-    m["samples"] = serde_json::json!(r.solution.len());
-    m["initial_time_s"] = serde_json::json!(t0);
+    m["samples"] = serde_json::json!(r.samples);
+    m["initial_time_s"] = serde_json::json!(r.init.state.t);
     write(&out.join("run.json"), &format!("{m:#}\n"))
-}
-
-/// Points per line of a plot: an hour at the IMU rate stays a small file.
-const MAX_POINTS: usize = 4000;
-
-/// ENU and attitude error plots over time and their CDFs for several solutions.
-pub fn write_error_plots(out: &Path, series: &[(String, ErrorSeries)], t0: f64) -> Result<(), NavError> {
-    let names = ["E", "N", "U", "yaw", "pitch", "roll"];
-    for (file, axes, unit) in [("errors_enu", 0..3, "m"), ("errors_attitude", 3..6, "deg")] {
-        let title = if unit == "m" {
-            "Position error (ENU)"
-        } else {
-            "Attitude error"
-        };
-        let mut panel = Panel::new(title, "time (s)", format!("error ({unit})"));
-        for (name, e) in series {
-            for a in axes.clone() {
-                let label = if series.len() == 1 {
-                    names[a].to_string()
-                } else {
-                    format!("{name} {}", names[a])
-                };
-                let points = e.t.iter().zip(&e.err).map(|(t, v)| (t - t0, v[a])).collect();
-                panel = panel.with(Series::line(label, points).thinned(MAX_POINTS));
-            }
-        }
-        Figure::single(panel).save(&out.join(file))?;
-    }
-    let cdf = |file: &str, title: &str, unit: &str, f: &dyn Fn(&ErrorSeries) -> Vec<f64>| {
-        let panel = series.iter().fold(
-            Panel::new(title, format!("error ({unit})"), "fraction"),
-            |p, (n, e)| p.with(Series::line(n.clone(), vimu_report::cdf(&f(e))).thinned(MAX_POINTS)),
-        );
-        Figure::single(panel).save(&out.join(file)).map(|_| ())
-    };
-    cdf("cdf_horizontal", "CDF of horizontal position error", "m", &|e| {
-        e.sorted_horizontal()
-    })?;
-    cdf("cdf_vertical", "CDF of vertical position error", "m", &|e| {
-        e.sorted_abs(2)
-    })?;
-    cdf("cdf_yaw", "CDF of yaw error", "deg", &|e| e.sorted_abs(3))?;
-    Ok(())
 }
 
 /// A note when the solutions were scored over different truth epochs (their statistics then do

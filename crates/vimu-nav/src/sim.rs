@@ -152,6 +152,54 @@ pub fn corrupt(
         .collect())
 }
 
+/// Writes a sequence folder of a simulated run: the increments `imu` as the low-cost IMU
+/// (`imu_lowcost.csv`, mounted along the vehicle axes, `imu_lever` from the vehicle reference
+/// point), the fixes at the antenna `cfg.lever_arm` from the IMU, and the truth (the IMU's
+/// own states) at the vehicle reference point: consistent where `imu_lever` is zero, else
+/// off by it.
+pub fn write_sequence(
+    dir: &std::path::Path,
+    data: &SimData,
+    imu: &[IncrementSample],
+    cfg: &SimConfig,
+    imu_lever: Vector3<f64>,
+) -> Result<(), NavError> {
+    use vimu_io::sequence::{Generator, SequenceMeta};
+    use vimu_io::{GnssEntry, ImuEntry, ImuRole, Sequence, TruthEntry};
+    let io = NavError::Data;
+    let mut meta = SequenceMeta::new(
+        "simulated-drive",
+        Generator::Program {
+            program: "vimu-nav sim".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+        },
+        cfg.imu_rate_hz,
+    );
+    let mut entry = ImuEntry::new("imu_lowcost.csv", ImuRole::Lowcost);
+    entry.lever_arm_m = imu_lever.into();
+    meta.imu = vec![entry];
+    meta.gnss = Some(GnssEntry {
+        file: "gnss.csv".into(),
+        antenna_lever_arm_m: (imu_lever + cfg.lever_arm).into(),
+    });
+    meta.truth = Some(TruthEntry {
+        file: "truth.csv".into(),
+        point: "vehicle".into(),
+    });
+    std::fs::create_dir_all(dir).map_err(|e| NavError::Io {
+        path: dir.to_path_buf(),
+        what: e.to_string(),
+    })?;
+    vimu_io::write_imu(
+        dir.join("imu_lowcost.csv"),
+        &vimu_core::ImuSeries::Increments(imu.to_vec()),
+    )
+    .map_err(io)?;
+    vimu_io::write_gnss(dir.join("gnss.csv"), &data.gnss).map_err(io)?;
+    vimu_io::write_truth(dir.join("truth.csv"), &data.truth).map_err(io)?;
+    Sequence::write_meta(dir, &meta).map_err(io)
+}
+
 /// An initial state drawn around the true one with the given 1σ (NED position m, NED
 /// velocity m/s, attitude error angles rad), as a consistent filter must be started.
 pub fn perturbed_initial(

@@ -83,57 +83,87 @@ impl NavSample {
 /// Writes `solution.csv` through a temporary file and a rename, so an interrupted run never
 /// leaves a truncated solution behind.
 pub fn write_solution(path: &Path, samples: &[NavSample]) -> Result<(), NavError> {
-    let io = |e: std::io::Error| NavError::Io {
-        path: path.to_path_buf(),
-        what: e.to_string(),
-    };
-    let fio = |e: vimu_io::Error| NavError::Io {
-        path: path.to_path_buf(),
-        what: e.to_string(),
-    };
-    let mut w = vimu_io::text::AtomicFile::create(path).map_err(fio)?;
-    {
-        writeln!(w, "{SOLUTION_HEADER}").map_err(io)?;
-        for s in samples {
-            let e = Euler::from_quat(&s.att);
-            write!(
-                w,
-                "{:.4},{:.10},{:.10},{:.4},{:.5},{:.5},{:.5},{:.6},{:.6},{:.6}",
-                s.t,
-                s.pos.lat.to_degrees(),
-                s.pos.lon.to_degrees(),
-                s.pos.h,
-                s.vel_ned.x,
-                s.vel_ned.y,
-                s.vel_ned.z,
-                e.roll.to_degrees(),
-                e.pitch.to_degrees(),
-                e.yaw.to_degrees()
-            )
-            .map_err(io)?;
-            match &s.std {
-                Some(d) => {
-                    let a = d.rpy.map(f64::to_degrees);
-                    writeln!(
-                        w,
-                        ",{:.5},{:.5},{:.5},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
-                        d.pos_ned.x,
-                        d.pos_ned.y,
-                        d.pos_ned.z,
-                        d.vel_ned.x,
-                        d.vel_ned.y,
-                        d.vel_ned.z,
-                        a.x,
-                        a.y,
-                        a.z
-                    )
-                    .map_err(io)?
-                }
-                None => writeln!(w, ",,,,,,,,,").map_err(io)?,
-            }
+    let mut w = SolutionWriter::create(path)?;
+    for s in samples {
+        w.push(s)?;
+    }
+    w.commit()
+}
+
+/// `solution.csv` written a sample at a time, renamed into place by [`SolutionWriter::commit`]
+/// (an interrupted run leaves no truncated solution).
+pub struct SolutionWriter {
+    path: std::path::PathBuf,
+    w: vimu_io::text::AtomicFile,
+}
+
+impl SolutionWriter {
+    pub fn create(path: &Path) -> Result<Self, NavError> {
+        let mut w = SolutionWriter {
+            path: path.to_path_buf(),
+            w: vimu_io::text::AtomicFile::create(path).map_err(|e| NavError::Io {
+                path: path.to_path_buf(),
+                what: e.to_string(),
+            })?,
+        };
+        writeln!(w.w, "{SOLUTION_HEADER}").map_err(|e| w.io(e))?;
+        Ok(w)
+    }
+
+    fn io(&self, e: impl ToString) -> NavError {
+        NavError::Io {
+            path: self.path.clone(),
+            what: e.to_string(),
         }
     }
-    w.commit().map(|_| ()).map_err(fio)
+
+    pub fn push(&mut self, s: &NavSample) -> Result<(), NavError> {
+        let e = Euler::from_quat(&s.att);
+        let w = &mut self.w;
+        let r = write!(
+            w,
+            "{:.4},{:.10},{:.10},{:.4},{:.5},{:.5},{:.5},{:.6},{:.6},{:.6}",
+            s.t,
+            s.pos.lat.to_degrees(),
+            s.pos.lon.to_degrees(),
+            s.pos.h,
+            s.vel_ned.x,
+            s.vel_ned.y,
+            s.vel_ned.z,
+            e.roll.to_degrees(),
+            e.pitch.to_degrees(),
+            e.yaw.to_degrees()
+        )
+        .and_then(|_| match &s.std {
+            Some(d) => {
+                let a = d.rpy.map(f64::to_degrees);
+                writeln!(
+                    w,
+                    ",{:.5},{:.5},{:.5},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
+                    d.pos_ned.x,
+                    d.pos_ned.y,
+                    d.pos_ned.z,
+                    d.vel_ned.x,
+                    d.vel_ned.y,
+                    d.vel_ned.z,
+                    a.x,
+                    a.y,
+                    a.z
+                )
+            }
+            None => writeln!(w, ",,,,,,,,,"),
+        });
+        r.map_err(|e| self.io(e))
+    }
+
+    /// Renames the finished file into place.
+    pub fn commit(self) -> Result<(), NavError> {
+        let path = self.path.clone();
+        self.w.commit().map(|_| ()).map_err(|e| NavError::Io {
+            path,
+            what: e.to_string(),
+        })
+    }
 }
 
 /// Reads a `solution.csv` (or any file whose first ten columns are the `truth.csv` layout).

@@ -185,7 +185,7 @@ pub fn nav(seq: &Path, r: &NavRun, out: &Path, profiles: &Path, command: &str) -
         job.vehicle = r.vehicle;
     }
     let done = job.run(out, command)?;
-    if let Some(s) = &done.result.stats {
+    if let Some(s) = &done.summary.stats {
         eprintln!("{}", s.rms_line());
     }
     Ok(())

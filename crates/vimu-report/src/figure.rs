@@ -86,16 +86,61 @@ impl Series {
     /// small file and draws in a moment).
     pub fn thinned(mut self, max: usize) -> Self {
         let n = self.points.len();
-        if max >= 2 && n > max {
-            let step = n.div_ceil(max - 1);
+        let thin = Thinning::new(n, max);
+        if thin.step > 1 {
             let last = self.points[n - 1];
-            self.points = self.points.iter().step_by(step).copied().collect();
-            if self.points.last() != Some(&last) {
-                self.points.push(last);
-            }
+            self.points = self.points.iter().step_by(thin.step).copied().collect();
+            thin.close(&mut self.points, last);
         }
         self
     }
+}
+
+/// Which of `n` points [`Series::thinned`] keeps, for points that come one at a time (read
+/// back from a file) and are never all held: every `step`-th from the first, then the last.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Thinning {
+    pub step: usize,
+}
+
+impl Thinning {
+    pub fn new(n: usize, max: usize) -> Self {
+        Thinning {
+            step: if max >= 2 && n > max {
+                n.div_ceil(max - 1)
+            } else {
+                1
+            },
+        }
+    }
+
+    /// Whether the point of index `i` is kept (the last one aside: [`Thinning::close`]).
+    pub fn keeps(&self, i: usize) -> bool {
+        i.is_multiple_of(self.step)
+    }
+
+    /// Appends the last point where the kept ones do not end with it.
+    pub fn close<T: PartialEq>(&self, kept: &mut Vec<T>, last: T) {
+        if kept.last() != Some(&last) {
+            kept.push(last);
+        }
+    }
+}
+
+/// The points of `Series::line(_, cdf(sorted)).thinned(max)` without the CDF's copy of every
+/// value: `sorted` ascending (by `f64::total_cmp`).
+pub fn cdf_thinned(sorted: &[f64], max: usize) -> Vec<(f64, f64)> {
+    let a = sorted.partition_point(|x| !x.is_finite() && x.is_sign_negative());
+    let b = a + sorted[a..].partition_point(|x| x.is_finite());
+    let v = &sorted[a..b];
+    let n = v.len();
+    let point = |i: usize| (v[i], (i + 1) as f64 / n as f64);
+    let thin = Thinning::new(n, max);
+    let mut out: Vec<(f64, f64)> = (0..n).step_by(thin.step).map(point).collect();
+    if thin.step > 1 {
+        thin.close(&mut out, point(n - 1));
+    }
+    out
 }
 
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -417,6 +462,18 @@ pub fn cdf(values: &[f64]) -> Vec<(f64, f64)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn thinned_cdf_is_the_cdf_thinned() {
+        let mut v: Vec<f64> = (0..10_007).map(|k| ((k * 7919) % 10_007) as f64 * 0.37).collect();
+        v.extend([f64::NAN, f64::INFINITY, -f64::INFINITY, 2.0, 2.0]);
+        let mut sorted = v.clone();
+        sorted.sort_by(f64::total_cmp);
+        for max in [1, 2, 3, 4000, 20_000] {
+            let want = Series::line("", cdf(&v)).thinned(max).points;
+            assert_eq!(cdf_thinned(&sorted, max), want, "max {max}");
+        }
+    }
 
     #[test]
     fn cdf_of_known_values() {

@@ -77,6 +77,51 @@ pub(crate) fn rows_to_series(rows: Vec<ImuRow>, kind: ImuKind) -> ImuSeries {
     }
 }
 
+/// The columns of a sequence IMU file, from its header.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct ImuLayout {
+    pub kind: ImuKind,
+    /// A `temp_c` column last.
+    pub temp: bool,
+}
+
+impl ImuLayout {
+    pub(crate) fn of_header(ck: &Checker, header: Option<(usize, &str)>) -> Result<Self> {
+        let (rt, it) = (
+            ImuKind::Rates.header_with_temperature(),
+            ImuKind::Increments.header_with_temperature(),
+        );
+        let (kind, temp) = match match_header_line(ck, header, &[RATE_HEADER, INCREMENT_HEADER, &rt, &it])? {
+            0 => (ImuKind::Rates, false),
+            1 => (ImuKind::Increments, false),
+            2 => (ImuKind::Rates, true),
+            _ => (ImuKind::Increments, true),
+        };
+        Ok(ImuLayout { kind, temp })
+    }
+
+    /// The rows of a piece of the body whose first line is line `first_line` of the file.
+    pub(crate) fn parse(self, body: &str, first_line: usize) -> crate::rows::MappedRows<ImuRow> {
+        let ImuLayout { kind, temp } = self;
+        let base = if kind == ImuKind::Rates { 7 } else { 8 };
+        let n = base + usize::from(temp);
+        map_csv_rows(body, first_line, n, |ln, v| {
+            let (dt, g) = match kind {
+                ImuKind::Rates => (0.0, 1),
+                ImuKind::Increments => (v[1], 2),
+            };
+            ImuRow {
+                line: ln,
+                t: v[0],
+                dt,
+                g: [v[g], v[g + 1], v[g + 2]],
+                a: [v[g + 3], v[g + 4], v[g + 5]],
+                temp: temp.then(|| v[base]),
+            }
+        })
+    }
+}
+
 /// Reads a sequence IMU file strictly: any defect is an error.
 pub fn read_imu(path: impl AsRef<Path>) -> Result<ImuSeries> {
     read_imu_with(path, &ValidationConfig::strict()).map(|(s, _)| s)
@@ -105,42 +150,18 @@ pub fn read_imu_full(path: impl AsRef<Path>, cfg: &ValidationConfig) -> Result<I
     let text = read_text(path)?;
     let mut ck = Checker::new(path, cfg);
     let (header, body, first_line) = header_and_body(&text, &['#']);
-    let (rt, it) = (
-        ImuKind::Rates.header_with_temperature(),
-        ImuKind::Increments.header_with_temperature(),
-    );
-    let (kind, temp) = match match_header_line(&ck, header, &[RATE_HEADER, INCREMENT_HEADER, &rt, &it])? {
-        0 => (ImuKind::Rates, false),
-        1 => (ImuKind::Increments, false),
-        2 => (ImuKind::Rates, true),
-        _ => (ImuKind::Increments, true),
-    };
-    let base = if kind == ImuKind::Rates { 7 } else { 8 };
-    let n = base + usize::from(temp);
-    let parsed = map_csv_rows(body, first_line, n, |ln, v| {
-        let (dt, g) = match kind {
-            ImuKind::Rates => (0.0, 1),
-            ImuKind::Increments => (v[1], 2),
-        };
-        ImuRow {
-            line: ln,
-            t: v[0],
-            dt,
-            g: [v[g], v[g + 1], v[g + 2]],
-            a: [v[g + 3], v[g + 4], v[g + 5]],
-            temp: temp.then(|| v[base]),
-        }
-    });
+    let layout = ImuLayout::of_header(&ck, header)?;
+    let parsed = layout.parse(body, first_line);
     drop(text);
     let rows = parsed.checked(&mut ck)?;
     if rows.is_empty() && ck.report.rows_read == 0 {
         return Err(ck.fatal(FindingKind::EmptyFile, None, "header but no data rows".into()));
     }
-    let rows = check_imu_rows(rows, kind == ImuKind::Increments, false, &mut ck)?;
+    let rows = check_imu_rows(rows, layout.kind == ImuKind::Increments, false, &mut ck)?;
     let n = rows.len();
     let temp_c = rows_temperature(&rows);
     Ok(ImuFile {
-        series: rows_to_series(rows, kind),
+        series: rows_to_series(rows, layout.kind),
         temp_c,
         report: ck.finish(n),
     })

@@ -8,6 +8,7 @@ pub(crate) use gnss::{check_fixes, deg_for};
 mod imu;
 pub(crate) use imu::{rows_temperature, rows_to_series};
 mod odometer;
+pub mod stream;
 mod truth;
 pub(crate) use truth::check_truth;
 

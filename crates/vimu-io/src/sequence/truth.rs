@@ -56,6 +56,18 @@ pub(crate) fn check_truth(
     if ck.report.rows_read == 0 {
         return Err(ck.fatal(FindingKind::EmptyFile, None, "no data rows".into()));
     }
+    let clean = clean_truth_rows(rows, &mut ck)?;
+    let s = order_and_rate(clean, |s| s.t, "truth samples", &mut ck)?;
+    let n = s.len();
+    Ok((s, ck.finish(n)))
+}
+
+/// The rows whose values are finite and whose position is on the globe (the others are
+/// errors under Strict, dropped under Repair).
+pub(crate) fn clean_truth_rows(
+    rows: Vec<(usize, TruthSample)>,
+    ck: &mut Checker,
+) -> Result<Vec<(usize, TruthSample)>> {
     let mut clean = Vec::with_capacity(rows.len());
     for (line, s) in rows {
         let v = [
@@ -70,13 +82,28 @@ pub(crate) fn check_truth(
             s.pitch,
             s.yaw,
         ];
-        if position_ok(&mut ck, line, &v, s.lat, s.lon, &[])? {
+        if position_ok(ck, line, &v, s.lat, s.lon, &[])? {
             clean.push((line, s));
         }
     }
-    let s = order_and_rate(clean, |s| s.t, "truth samples", &mut ck)?;
-    let n = s.len();
-    Ok((s, ck.finish(n)))
+    Ok(clean)
+}
+
+/// A parsed `truth.csv` row (angles in the file in degrees), tagged with its line.
+pub(crate) fn truth_row(ln: usize, v: &[f64]) -> (usize, TruthSample) {
+    (
+        ln,
+        TruthSample {
+            t: v[0],
+            lat: v[1].to_radians(),
+            lon: v[2].to_radians(),
+            h: v[3],
+            vel_ned: Vector3::new(v[4], v[5], v[6]),
+            roll: v[7].to_radians(),
+            pitch: v[8].to_radians(),
+            yaw: v[9].to_radians(),
+        },
+    )
 }
 
 pub fn read_truth(path: impl AsRef<Path>) -> Result<Vec<TruthSample>> {
@@ -92,21 +119,7 @@ pub fn read_truth_with(
     let mut ck = Checker::new(path, cfg);
     let (header, body, first_line) = header_and_body(&text, &['#']);
     match_header_line(&ck, header, &[TRUTH_HEADER])?;
-    let parsed = map_csv_rows(body, first_line, 10, |ln, v| {
-        (
-            ln,
-            TruthSample {
-                t: v[0],
-                lat: v[1].to_radians(),
-                lon: v[2].to_radians(),
-                h: v[3],
-                vel_ned: Vector3::new(v[4], v[5], v[6]),
-                roll: v[7].to_radians(),
-                pitch: v[8].to_radians(),
-                yaw: v[9].to_radians(),
-            },
-        )
-    });
+    let parsed = map_csv_rows(body, first_line, 10, truth_row);
     drop(text);
     let rows = parsed.checked(&mut ck)?;
     check_truth(rows, ck)
