@@ -179,6 +179,12 @@ impl SequenceStream {
                 spec.solver.name()
             )));
         }
+        if spec.solver == Solver::Ins && spec.vehicle != VehicleOptions::default() {
+            return Err(NavError::Input(format!(
+                "vehicle constraints ({}) need a filter: --solver ekf, ekf-rts or smoother",
+                spec.vehicle.label()
+            )));
+        }
         let started = Instant::now();
         let init = self.initial(spec.init)?;
         let outages = match spec.outage {
@@ -219,12 +225,6 @@ impl SequenceStream {
         };
         let (mut gnss_used, mut constraint_updates, mut odometer_scale) = (0, [0; 3], None);
         match spec.solver {
-            Solver::Ins if spec.vehicle != VehicleOptions::default() => {
-                return Err(NavError::Input(format!(
-                    "vehicle constraints ({}) need a filter: --solver ekf, ekf-rts or smoother",
-                    spec.vehicle.label()
-                )));
-            }
             Solver::Ins => run_ins_into(&mut stream, &init, &mut sink)?,
             _ => {
                 let mut c = EkfConfig::new(spec.model, parts.lever_arm);
