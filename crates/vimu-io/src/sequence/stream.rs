@@ -113,14 +113,55 @@ impl FirstBlock {
     }
 }
 
-/// A sequence IMU file as increments, a block at a time.
-pub struct ImuStream {
+/// The checked blocks of a file: its text blocks after the header, with the validation
+/// settings and the report that every block adds to.
+struct CheckedBlocks {
     blocks: TextBlocks,
-    layout: ImuLayout,
     cfg: ValidationConfig,
     report: ValidationReport,
     /// The first block's body, not yet parsed.
     pending: Option<(String, usize)>,
+    /// What an `EmptyFile` error says when the file has no data rows.
+    empty: &'static str,
+}
+
+impl CheckedBlocks {
+    /// The next block that leaves rows after `check` (the text, its first line number and
+    /// the checker); `None` after the last.
+    fn next<T>(
+        &mut self,
+        mut check: impl FnMut(&str, usize, &mut Checker) -> Result<Vec<T>>,
+    ) -> Result<Option<Vec<T>>> {
+        loop {
+            let (text, first) = match self.pending.take() {
+                Some(p) => p,
+                None => match self.blocks.next_block()? {
+                    Some(b) => b,
+                    None if self.report.rows_read == 0 => {
+                        let ck = Checker::new(&self.blocks.path, &self.cfg);
+                        return Err(ck.fatal(FindingKind::EmptyFile, None, self.empty.into()));
+                    }
+                    None => return Ok(None),
+                },
+            };
+            let mut ck = Checker {
+                cfg: &self.cfg,
+                report: std::mem::take(&mut self.report),
+            };
+            let rows = check(&text, first, &mut ck);
+            self.report = ck.report;
+            let rows = rows?;
+            if !rows.is_empty() {
+                return Ok(Some(rows));
+            }
+        }
+    }
+}
+
+/// A sequence IMU file as increments, a block at a time.
+pub struct ImuStream {
+    blocks: CheckedBlocks,
+    layout: ImuLayout,
     /// The stamp of the last sample given.
     last_t: f64,
     /// The interval of a rate file's first sample.
@@ -136,11 +177,14 @@ impl ImuStream {
         let ck = Checker::new(path, cfg);
         let layout = ImuLayout::of_header(&ck, first.header())?;
         Ok(ImuStream {
-            blocks,
+            blocks: CheckedBlocks {
+                blocks,
+                cfg: cfg.clone(),
+                report: ck.report,
+                pending: Some((first.body, first.body_line)),
+                empty: "header but no data rows",
+            },
             layout,
-            cfg: cfg.clone(),
-            report: ck.report,
-            pending: Some((first.body, first.body_line)),
             last_t: f64::NEG_INFINITY,
             dt0,
         })
@@ -149,73 +193,50 @@ impl ImuStream {
     /// The next block of increments; `None` after the last. A file without data rows is an
     /// `EmptyFile` error at the first call.
     pub fn next_block(&mut self) -> Result<Option<Vec<IncrementSample>>> {
-        loop {
-            let (text, first) = match self.pending.take() {
-                Some(p) => p,
-                None => match self.blocks.next_block()? {
-                    Some(b) => b,
-                    None if self.report.rows_read == 0 => {
-                        let ck = Checker::new(&self.blocks.path, &self.cfg);
-                        return Err(ck.fatal(FindingKind::EmptyFile, None, "header but no data rows".into()));
-                    }
-                    None => return Ok(None),
-                },
-            };
-            let mut ck = Checker {
-                cfg: &self.cfg,
-                report: std::mem::take(&mut self.report),
-            };
-            let parsed = self.layout.parse(&text, first);
-            drop(text);
-            let rows = parsed.checked(&mut ck)?;
+        let (layout, after) = (self.layout, self.last_t);
+        let increments = layout.kind == ImuKind::Increments;
+        let Some(rows) = self.blocks.next(|text, first, ck| {
+            let rows = layout.parse(text, first).checked(ck)?;
             if rows.is_empty() {
-                self.report = ck.report;
-                continue;
+                return Ok(rows);
             }
-            let increments = self.layout.kind == ImuKind::Increments;
-            let rows = check_imu_block(rows, increments, false, self.last_t, &mut ck)?;
-            self.report = ck.report;
-            let mut out = Vec::with_capacity(rows.len());
-            for r in rows {
-                let (g, a) = (Vector3::from(r.g), Vector3::from(r.a));
-                out.push(if increments {
-                    IncrementSample {
-                        t: r.t,
-                        dt: r.dt,
-                        dtheta: g,
-                        dvel: a,
-                    }
+            check_imu_block(rows, increments, false, after, ck)
+        })?
+        else {
+            return Ok(None);
+        };
+        let mut out = Vec::with_capacity(rows.len());
+        for r in rows {
+            let (g, a) = (Vector3::from(r.g), Vector3::from(r.a));
+            out.push(if increments {
+                IncrementSample {
+                    t: r.t,
+                    dt: r.dt,
+                    dtheta: g,
+                    dvel: a,
+                }
+            } else {
+                let dt = if self.last_t.is_finite() {
+                    r.t - self.last_t
                 } else {
-                    let dt = if self.last_t.is_finite() {
-                        r.t - self.last_t
-                    } else {
-                        self.dt0
-                    };
-                    vimu_core::RateSample {
-                        t: r.t,
-                        gyro: g,
-                        accel: a,
-                    }
-                    .to_increment(dt)
-                });
-                self.last_t = r.t;
-            }
-            return Ok(Some(out));
+                    self.dt0
+                };
+                vimu_core::RateSample {
+                    t: r.t,
+                    gyro: g,
+                    accel: a,
+                }
+                .to_increment(dt)
+            });
+            self.last_t = r.t;
         }
-    }
-
-    /// What validation found so far.
-    pub fn report(&self) -> &ValidationReport {
-        &self.report
+        Ok(Some(out))
     }
 }
 
 /// A `truth.csv` a block at a time.
 pub struct TruthStream {
-    blocks: TextBlocks,
-    cfg: ValidationConfig,
-    report: ValidationReport,
-    pending: Option<(String, usize)>,
+    blocks: CheckedBlocks,
     last_t: f64,
 }
 
@@ -226,48 +247,37 @@ impl TruthStream {
         let ck = Checker::new(path, cfg);
         match_header_line(&ck, first.header(), &[TRUTH_HEADER])?;
         Ok(TruthStream {
-            blocks,
-            cfg: cfg.clone(),
-            report: ck.report,
-            pending: Some((first.body, first.body_line)),
+            blocks: CheckedBlocks {
+                blocks,
+                cfg: cfg.clone(),
+                report: ck.report,
+                pending: Some((first.body, first.body_line)),
+                empty: "no data rows",
+            },
             last_t: f64::NEG_INFINITY,
         })
     }
 
     /// The next block of samples; `None` after the last.
     pub fn next_block(&mut self) -> Result<Option<Vec<TruthSample>>> {
-        loop {
-            let (text, first) = match self.pending.take() {
-                Some(p) => p,
-                None => match self.blocks.next_block()? {
-                    Some(b) => b,
-                    None if self.report.rows_read == 0 => {
-                        let ck = Checker::new(&self.blocks.path, &self.cfg);
-                        return Err(ck.fatal(FindingKind::EmptyFile, None, "no data rows".into()));
-                    }
-                    None => return Ok(None),
-                },
-            };
-            let mut ck = Checker {
-                cfg: &self.cfg,
-                report: std::mem::take(&mut self.report),
-            };
-            let parsed = map_csv_rows(&text, first, 10, truth_row);
-            drop(text);
-            let rows = parsed.checked(&mut ck)?;
-            let rows = clean_truth_rows(rows, &mut ck)?;
-            let rows = time_order_after(rows, self.last_t, |r| r.1.t, |r| r.0, &mut ck)?;
+        let after = self.last_t;
+        let rows = self.blocks.next(|text, first, ck| {
+            let rows = map_csv_rows(text, first, 10, truth_row).checked(ck)?;
+            let rows = clean_truth_rows(rows, ck)?;
+            let rows = time_order_after(rows, after, |r| r.1.t, |r| r.0, ck)?;
             if rows.len() >= 2 {
                 let times: Vec<f64> = rows.iter().map(|r| r.1.t).collect();
                 let lines: Vec<usize> = rows.iter().map(|r| r.0).collect();
-                rate_notes(&times, &lines, &mut ck, false);
+                rate_notes(&times, &lines, ck, false);
             }
-            self.report = ck.report;
+            Ok(rows)
+        })?;
+        Ok(rows.map(|rows| {
             if let Some(r) = rows.last() {
                 self.last_t = r.1.t;
-                return Ok(Some(rows.into_iter().map(|r| r.1).collect()));
             }
-        }
+            rows.into_iter().map(|r| r.1).collect()
+        }))
     }
 }
 
