@@ -11,8 +11,9 @@ default configuration's settings as `vimu-ml bench` runs them: x0-prediction on 
 target, the random initial bias offset, an axis-wise noise schedule, physics losses off as in
 the first epochs): index the batch, offset the bias, draw t and the noise, the forward pass,
 the MSE loss, backward, global gradient-norm clip at 1.0, AdamW (PyTorch's fused CPU
-implementation, weight decay on matrices and kernels only as vimu's), the EMA update, and the
-loss read back to the host. The data are random tensors of the bench's shape (640 windows of
+implementation, weight decay on matrices and kernels only as vimu's), the EMA update (one
+`_foreach` call), and the loss read back to the host. `--unfused` loops over the parameters
+for the optimizer, the clip and the EMA instead, as vimu does. The data are random tensors of the bench's shape (640 windows of
 6 x 200): the step's cost does not depend on their values.
 
     PYTHONPATH=... python3 experiments/model/pytorch_twin.py [--channels 16,32,64]
@@ -109,7 +110,7 @@ class UNet(nn.Module):
         return self.dec3(d) + self.inskip(inp)
 
 
-def train_bench(c, epochs, windows, batch, seed):
+def train_bench(c, epochs, windows, batch, seed, unfused=False):
     torch.manual_seed(seed)
     net = UNet(c)
     ema = UNet(c)
@@ -120,7 +121,7 @@ def train_bench(c, epochs, windows, batch, seed):
     opt = torch.optim.AdamW(
         [{"params": decay, "weight_decay": 1e-4}, {"params": other, "weight_decay": 0.0}],
         lr=2e-3,
-        fused=True,
+        **({"foreach": False} if unfused else {"fused": True}),
     )
     length, steps = 200, 1000
     cond_all = torch.randn(windows, 6, length)
@@ -153,7 +154,7 @@ def train_bench(c, epochs, windows, batch, seed):
             loss = F.mse_loss(pred, x0)
             opt.zero_grad(set_to_none=False)
             loss.backward()
-            torch.nn.utils.clip_grad_norm_(net_params, 1.0)
+            torch.nn.utils.clip_grad_norm_(net_params, 1.0, foreach=not unfused)
             # vimu's schedule: linear warm-up over 100 steps, cosine to 5 % after.
             if step < 100:
                 lr = 2e-3 * (step + 1) / 100
@@ -165,8 +166,12 @@ def train_bench(c, epochs, windows, batch, seed):
             opt.step()
             d = min(0.999, (1.0 + step) / (10.0 + step))
             with torch.no_grad():
-                torch._foreach_mul_(ema_params, d)
-                torch._foreach_add_(ema_params, net_params, alpha=1.0 - d)
+                if unfused:
+                    for e, p in zip(ema_params, net_params):
+                        e.mul_(d).add_(p * (1.0 - d))
+                else:
+                    torch._foreach_mul_(ema_params, d)
+                    torch._foreach_add_(ema_params, net_params, alpha=1.0 - d)
             step += 1
             if not math.isfinite(loss.item()):
                 raise SystemExit(f"loss became {loss.item()}")
@@ -182,12 +187,14 @@ def main():
     ap.add_argument("--windows", type=int, default=640)
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--unfused", action="store_true",
+                    help="a loop over the parameters for AdamW, the clip and the EMA, as vimu's")
     ap.add_argument("--json")
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     out = {"torch": torch.__version__, "threads": a.threads, "train": []}
     for c in [int(x) for x in a.channels.split(",")]:
-        for r in train_bench(c, a.epochs, a.windows, a.batch, seed=7):
+        for r in train_bench(c, a.epochs, a.windows, a.batch, seed=7, unfused=a.unfused):
             print(f"train C = {c} ({r['parameters']} parameters, batch {a.batch}), "
                   f"epoch {r['epoch']}: {r['windows_per_s']:.1f} windows/s")
             out["train"].append(r)

@@ -22,12 +22,24 @@ pub fn quantile_linear(sorted: &[f64], q: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
     }
-    let x = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
-    let (i, f) = (x.floor() as usize, x - x.floor());
-    if i + 1 < sorted.len() {
-        sorted[i] * (1.0 - f) + sorted[i + 1] * f
-    } else {
-        sorted[i]
+    let (i, f) = quantile_position(sorted.len(), q);
+    quantile_between(sorted[i], sorted.get(i + 1).copied(), f)
+}
+
+/// Where [`quantile_linear`]'s `q` quantile of `n` (at least one) sorted values lies: the rank
+/// at or below it and the fraction of the way to the next rank (for values that are never
+/// all held at once).
+pub fn quantile_position(n: usize, q: f64) -> (usize, f64) {
+    let x = q.clamp(0.0, 1.0) * n.saturating_sub(1) as f64;
+    (x.floor() as usize, x - x.floor())
+}
+
+/// The quantile from the value at [`quantile_position`]'s rank, the value at the next rank
+/// (none at the last) and the fraction.
+pub fn quantile_between(at: f64, next: Option<f64>, f: f64) -> f64 {
+    match next {
+        Some(n) => at * (1.0 - f) + n * f,
+        None => at,
     }
 }
 

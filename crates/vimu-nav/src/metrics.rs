@@ -127,7 +127,11 @@ impl ErrorSeries {
         for (a, q) in sq.iter_mut().enumerate() {
             *q = self.err.iter().map(|e| e[a] * e[a]).sum::<f64>();
         }
-        Stats::of(&sq, self.err.len(), |a| Ok(self.sorted_abs(a))).unwrap_or_default()
+        Stats::of(&sq, self.err.len(), |a, ranks| {
+            let v = self.sorted_abs(a);
+            Ok(ranks.iter().map(|&r| v[r]).collect())
+        })
+        .unwrap_or_default()
     }
 }
 
@@ -162,19 +166,33 @@ pub struct Stats {
 }
 
 impl Stats {
-    /// The statistics of `n` epochs from each axis's sum of squared errors and its sorted
-    /// absolute errors (`sorted(axis)`, asked for one axis at a time).
+    /// The statistics of `n` epochs from each axis's sum of squared errors and its absolute
+    /// errors' order statistics: `at(axis, ranks)` gives the values at the ranks (0-based,
+    /// ascending) of the axis's sorted absolute errors, asked for one axis at a time.
     pub fn of(
         sq_sums: &[f64; 6],
         n: usize,
-        mut sorted: impl FnMut(usize) -> Result<Vec<f64>, NavError>,
+        mut at: impl FnMut(usize, &[usize]) -> Result<Vec<f64>, NavError>,
     ) -> Result<Stats, NavError> {
-        let mut s = Stats::default();
+        let mut s = Stats {
+            cep95: [f64::NAN; 6],
+            ..Stats::default()
+        };
         for (a, q) in sq_sums.iter().enumerate() {
             s.rms[a] = (q / n as f64).sqrt();
-            let v = sorted(a)?;
-            s.max[a] = *v.last().unwrap_or(&0.0);
-            s.cep95[a] = percentile(&v, 0.95);
+            if n == 0 {
+                continue;
+            }
+            let (i, f) = vimu_core::stats::quantile_position(n, 0.95);
+            let mut ranks = vec![i, n - 1];
+            if i + 1 < n - 1 {
+                ranks.insert(1, i + 1);
+            }
+            ranks.dedup();
+            let v = at(a, &ranks)?;
+            let value = |r: usize| ranks.iter().position(|&x| x == r).map(|k| v[k]);
+            s.max[a] = value(n - 1).unwrap_or(0.0);
+            s.cep95[a] = vimu_core::stats::quantile_between(value(i).unwrap_or(f64::NAN), value(i + 1), f);
         }
         Ok(s)
     }

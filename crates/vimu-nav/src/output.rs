@@ -2,8 +2,8 @@
 //! row, the errors against truth and the outage errors as the solution passes each truth
 //! epoch and each outage's last fix, and what the plots and statistics need spilled to
 //! binary files in the folder, read back at the end and removed. A run therefore holds a
-//! few samples, not its solution; the statistics hold one axis's errors at a time (the
-//! percentile needs them sorted): 8 bytes per truth epoch.
+//! few samples, not its solution; the percentiles and CDFs sort each axis on disk (sorted
+//! runs of a million values, merged), so memory does not grow with the run's length.
 //!
 //! The numbers are those of the in-memory functions ([`crate::metrics::ErrorSeries`],
 //! [`crate::metrics::outage_errors`], [`Series::thinned`]), computed from the same samples in
@@ -231,7 +231,7 @@ impl<'a> RunWriter<'a> {
         }
         let stats = match &mut self.truth {
             Some(m) if m.errors.len() == 0 => return Err(no_overlap()),
-            Some(m) => Some(self::stats(m)?),
+            Some(m) => Some(self::stats(m, &self.out)?),
             None => None,
         };
         let out = self.out.clone();
@@ -252,11 +252,10 @@ impl<'a> RunWriter<'a> {
             };
             write_error_time_plots(&out, &[("solution".to_string(), series)], t0)?;
             write_cdf_plots(&out, &["solution".to_string()], &mut |_, axis| {
-                let mut v = Vec::with_capacity(m.errors.len());
-                m.errors
-                    .for_each(|_, r| v.push(axis.of(&[r[1], r[2], r[3], r[4], r[5], r[6]])))?;
-                v.sort_by(f64::total_cmp);
-                Ok(v)
+                let mut sorted = SortedAxis::build(&mut m.errors, &out, |r| {
+                    axis.of(&[r[1], r[2], r[3], r[4], r[5], r[6]])
+                })?;
+                sorted.cdf_thinned()
             })?;
         }
         if !self.outages.is_empty() {
@@ -294,16 +293,176 @@ impl<'a> RunWriter<'a> {
     }
 }
 
-/// RMS, MAX and CEP95 from the spilled errors, one axis in memory at a time.
-fn stats(m: &mut TruthMerge) -> Result<Stats, NavError> {
+/// RMS, MAX and CEP95 from the spilled errors, each axis sorted on disk.
+fn stats(m: &mut TruthMerge, dir: &Path) -> Result<Stats, NavError> {
     let sq = m.sq;
     let n = m.errors.len();
-    Stats::of(&sq, n, |a| {
-        let mut v = Vec::with_capacity(n);
-        m.errors.for_each(|_, r| v.push(r[1 + a].abs()))?;
-        v.sort_by(f64::total_cmp);
-        Ok(v)
+    Stats::of(&sq, n, |a, ranks| {
+        SortedAxis::build(&mut m.errors, dir, |r| r[1 + a].abs())?.at_ranks(ranks)
     })
+}
+
+/// Values in sorted runs on disk, to be merged.
+const RUN: usize = 1 << 20;
+
+/// One number of every spilled row in ascending order (`f64::total_cmp`) without holding
+/// them: sorted runs of [`RUN`] values in a spill (one axis at a time: the spill's name is
+/// fixed), read back merged. Holds one run while it
+/// is made and a block of each run while they are merged.
+struct SortedAxis {
+    runs: Spill,
+    /// Values per run.
+    run: usize,
+    n: usize,
+    /// Values before the finite ones (`-inf`, negative NaN) and after them (`inf`, NaN).
+    low_nonfinite: usize,
+    high_nonfinite: usize,
+}
+
+impl SortedAxis {
+    fn build(rows: &mut Spill, dir: &Path, value: impl Fn(&[f64]) -> f64) -> Result<Self, NavError> {
+        Self::build_in_runs(rows, dir, value, RUN)
+    }
+
+    fn build_in_runs(
+        rows: &mut Spill,
+        dir: &Path,
+        value: impl Fn(&[f64]) -> f64,
+        size: usize,
+    ) -> Result<Self, NavError> {
+        let mut out = SortedAxis {
+            runs: Spill::in_folder(dir, "sorted", 1)?,
+            run: size.max(1),
+            n: rows.len(),
+            low_nonfinite: 0,
+            high_nonfinite: 0,
+        };
+        let size = out.run;
+        let mut run = Vec::with_capacity(size.min(rows.len()));
+        let mut failed = None;
+        let flush = |run: &mut Vec<f64>, runs: &mut Spill| -> Result<(), NavError> {
+            run.sort_by(f64::total_cmp);
+            run.iter().try_for_each(|x| runs.push(&[*x]))?;
+            run.clear();
+            Ok(())
+        };
+        rows.for_each(|_, r| {
+            let x = value(r);
+            if !x.is_finite() {
+                if x.is_sign_negative() {
+                    out.low_nonfinite += 1;
+                } else {
+                    out.high_nonfinite += 1;
+                }
+            }
+            run.push(x);
+            if run.len() == size
+                && let Err(e) = flush(&mut run, &mut out.runs)
+            {
+                failed.get_or_insert(e);
+            }
+        })?;
+        if let Some(e) = failed {
+            return Err(e);
+        }
+        flush(&mut run, &mut out.runs)?;
+        Ok(out)
+    }
+
+    /// The values at `ranks` (ascending) of the merged order.
+    fn at_ranks(&mut self, ranks: &[usize]) -> Result<Vec<f64>, NavError> {
+        const BLOCK: usize = 4096;
+        struct Cursor {
+            next: usize,
+            end: usize,
+            buf: Vec<f64>,
+            at: usize,
+        }
+        let size = self.run;
+        let mut cursors: Vec<Cursor> = (0..self.n.div_ceil(size))
+            .map(|k| Cursor {
+                next: k * size,
+                end: ((k + 1) * size).min(self.n),
+                buf: Vec::new(),
+                at: 0,
+            })
+            .collect();
+        let runs = &mut self.runs;
+        let mut head = |c: &mut Cursor| -> Result<Option<f64>, NavError> {
+            if c.at == c.buf.len() {
+                let k = BLOCK.min(c.end - c.next);
+                if k == 0 {
+                    return Ok(None);
+                }
+                c.buf.resize(k, 0.0);
+                runs.read_rows(c.next, &mut c.buf)?;
+                c.next += k;
+                c.at = 0;
+            }
+            Ok(Some(c.buf[c.at]))
+        };
+        // A heap of each run's next value; ties go to the lower run, as any order of equal
+        // values gives the same sorted values.
+        let mut heap = std::collections::BinaryHeap::new();
+        for (k, c) in cursors.iter_mut().enumerate() {
+            if let Some(x) = head(c)? {
+                heap.push(std::cmp::Reverse((TotalOrd(x), k)));
+            }
+        }
+        let mut out = Vec::with_capacity(ranks.len());
+        let mut want = ranks.iter().peekable();
+        let mut g = 0;
+        while let Some(&&r) = want.peek() {
+            let Some(std::cmp::Reverse((TotalOrd(x), k))) = heap.pop() else {
+                return Err(NavError::Numerical(format!(
+                    "rank {r} of {} sorted values",
+                    self.n
+                )));
+            };
+            while want.peek() == Some(&&g) {
+                out.push(x);
+                want.next();
+            }
+            g += 1;
+            cursors[k].at += 1;
+            if let Some(y) = head(&mut cursors[k])? {
+                heap.push(std::cmp::Reverse((TotalOrd(y), k)));
+            }
+        }
+        Ok(out)
+    }
+
+    /// [`vimu_report::cdf_thinned`]'s points of the values.
+    fn cdf_thinned(&mut self) -> Result<Vec<(f64, f64)>, NavError> {
+        let finite = self.n - self.low_nonfinite - self.high_nonfinite;
+        let ranks: Vec<usize> = vimu_report::cdf_ranks(finite, MAX_POINTS)
+            .into_iter()
+            .map(|r| r + self.low_nonfinite)
+            .collect();
+        let values = self.at_ranks(&ranks)?;
+        let mut it = values.into_iter();
+        Ok(vimu_report::cdf_points(finite, MAX_POINTS, |_| {
+            it.next().unwrap_or(f64::NAN)
+        }))
+    }
+}
+
+/// `f64` ordered by `total_cmp`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct TotalOrd(f64);
+
+impl Eq for TotalOrd {}
+
+impl PartialOrd for TotalOrd {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for TotalOrd {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
+    }
 }
 
 impl SampleSink for RunWriter<'_> {
@@ -337,10 +496,11 @@ pub(crate) fn write_error_plots(
     write_error_time_plots(out, series, t0)?;
     let names: Vec<String> = series.iter().map(|x| x.0.clone()).collect();
     write_cdf_plots(out, &names, &mut |k, axis| {
-        Ok(match axis {
+        let sorted = match axis {
             CdfAxis::Horizontal => series[k].1.sorted_horizontal(),
             CdfAxis::Abs(a) => series[k].1.sorted_abs(a),
-        })
+        };
+        Ok(vimu_report::cdf_thinned(&sorted, MAX_POINTS))
     })
 }
 
@@ -397,7 +557,7 @@ impl CdfAxis {
 pub(crate) fn write_cdf_plots(
     out: &Path,
     names: &[String],
-    sorted: &mut dyn FnMut(usize, CdfAxis) -> Result<Vec<f64>, NavError>,
+    points: &mut dyn FnMut(usize, CdfAxis) -> Result<Vec<(f64, f64)>, NavError>,
 ) -> Result<(), NavError> {
     for (file, title, unit, axis) in [
         (
@@ -416,10 +576,47 @@ pub(crate) fn write_cdf_plots(
     ] {
         let mut panel = Panel::new(title, format!("error ({unit})"), "fraction");
         for (k, n) in names.iter().enumerate() {
-            let v = sorted(k, axis)?;
-            panel = panel.with(Series::line(n.clone(), vimu_report::cdf_thinned(&v, MAX_POINTS)));
+            panel = panel.with(Series::line(n.clone(), points(k, axis)?));
         }
         Figure::single(panel).save(&out.join(file))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn merged_runs_give_the_sorted_values_their_ranks_and_cdf() {
+        let dir = std::env::temp_dir().join(format!("vimu-nav-sorted-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut rows = Spill::in_memory(2);
+        let mut values: Vec<f64> = (0..10_007u64)
+            .map(|k| ((k * 7919) % 1009) as f64 * 0.01 - 3.0)
+            .chain([f64::INFINITY, f64::NAN, -f64::INFINITY, 0.0, -0.0])
+            .collect();
+        for (k, v) in values.iter().enumerate() {
+            rows.push(&[k as f64, *v]).unwrap();
+        }
+        values.sort_by(f64::total_cmp);
+        for size in [1, 7, 1000, RUN] {
+            let mut s = SortedAxis::build_in_runs(&mut rows, &dir, |r| r[1], size).unwrap();
+            let ranks: Vec<usize> = (0..values.len()).step_by(37).chain([values.len() - 1]).collect();
+            let got = s.at_ranks(&ranks).unwrap();
+            let want: Vec<f64> = ranks.iter().map(|&r| values[r]).collect();
+            assert_eq!(
+                got.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                want.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                "runs of {size}"
+            );
+            assert_eq!(
+                s.cdf_thinned().unwrap(),
+                vimu_report::cdf_thinned(&values, MAX_POINTS),
+                "runs of {size}"
+            );
+        }
+        assert!(!dir.join(".sorted.partial").exists());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -123,7 +123,7 @@ impl Spill {
     }
 
     /// Rows from `i` on into `out` (a whole number of rows).
-    fn read_rows(&mut self, i: usize, out: &mut [f64]) -> Result<(), NavError> {
+    pub(crate) fn read_rows(&mut self, i: usize, out: &mut [f64]) -> Result<(), NavError> {
         let at = i * self.width;
         match &mut self.store {
             Store::Memory(v) => out.copy_from_slice(&v[at..at + out.len()]),

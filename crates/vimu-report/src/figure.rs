@@ -132,15 +132,27 @@ impl Thinning {
 pub fn cdf_thinned(sorted: &[f64], max: usize) -> Vec<(f64, f64)> {
     let a = sorted.partition_point(|x| !x.is_finite() && x.is_sign_negative());
     let b = a + sorted[a..].partition_point(|x| x.is_finite());
-    let v = &sorted[a..b];
-    let n = v.len();
-    let point = |i: usize| (v[i], (i + 1) as f64 / n as f64);
+    cdf_points(b - a, max, |i| sorted[a + i])
+}
+
+/// The ranks (of `n` finite sorted values) whose points [`cdf_thinned`] keeps, ascending.
+pub fn cdf_ranks(n: usize, max: usize) -> Vec<usize> {
     let thin = Thinning::new(n, max);
-    let mut out: Vec<(f64, f64)> = (0..n).step_by(thin.step).map(point).collect();
-    if thin.step > 1 {
-        thin.close(&mut out, point(n - 1));
+    let mut r: Vec<usize> = (0..n).step_by(thin.step).collect();
+    // Points of different ranks differ in their fraction: the last is kept unless picked.
+    if thin.step > 1 && r.last() != Some(&(n - 1)) {
+        r.push(n - 1);
     }
-    out
+    r
+}
+
+/// [`cdf_thinned`]'s points of `n` finite sorted values from the value at each rank of
+/// [`cdf_ranks`] (values that are never all held at once).
+pub fn cdf_points(n: usize, max: usize, mut value_at: impl FnMut(usize) -> f64) -> Vec<(f64, f64)> {
+    cdf_ranks(n, max)
+        .into_iter()
+        .map(|i| (value_at(i), (i + 1) as f64 / n as f64))
+        .collect()
 }
 
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -10,5 +10,5 @@ pub mod figure;
 pub mod table;
 
 pub use error::ReportError;
-pub use figure::{Figure, Panel, Series, Thinning, cdf, cdf_thinned};
+pub use figure::{Figure, Panel, Series, Thinning, cdf, cdf_points, cdf_ranks, cdf_thinned};
 pub use table::Table;
