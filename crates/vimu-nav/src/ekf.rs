@@ -763,26 +763,11 @@ impl<'c, 's, const N: usize> Recorder<'c, 's, N> {
 /// the whole solution ([`crate::output::RunWriter`]).
 pub trait SampleSink {
     fn push(&mut self, s: NavSample) -> Result<(), NavError>;
-
-    /// Every sample of a finished pass (the smoother's), in order.
-    fn push_all(&mut self, v: Vec<NavSample>) -> Result<(), NavError> {
-        v.into_iter().try_for_each(|s| self.push(s))
-    }
 }
 
 impl SampleSink for Vec<NavSample> {
     fn push(&mut self, s: NavSample) -> Result<(), NavError> {
         Vec::push(self, s);
-        Ok(())
-    }
-
-    /// Takes the vector itself where nothing came before it: no second copy of a solution.
-    fn push_all(&mut self, v: Vec<NavSample>) -> Result<(), NavError> {
-        if self.is_empty() {
-            *self = v;
-        } else {
-            self.extend(v);
-        }
         Ok(())
     }
 }

@@ -43,6 +43,20 @@ fn thinned<T: PartialEq + Copy>(s: &mut Spill, f: impl Fn(&[f64]) -> T) -> Resul
     Ok(kept)
 }
 
+/// The samples an interpolation at a time up to `s` uses: the one before `s` (where there is
+/// one) and `s`, in `pair` (which holds `s` twice on entry), without an allocation per truth
+/// epoch.
+fn near<'p>(prev: Option<NavSample>, s: &NavSample, pair: &'p mut [NavSample; 2]) -> &'p [NavSample] {
+    debug_assert!(pair[1] == *s);
+    match prev {
+        Some(p) => {
+            pair[0] = p;
+            &pair[..]
+        }
+        None => &pair[1..],
+    }
+}
+
 fn io_err(path: &Path, e: std::io::Error) -> NavError {
     NavError::Io {
         path: path.to_path_buf(),
@@ -191,11 +205,8 @@ impl<'a> RunWriter<'a> {
             }
             // `s` is the first sample at or after the epoch, `prev` the one before it: the
             // two `interpolate` uses on the whole solution.
-            let near = match prev {
-                Some(p) => vec![p, *s],
-                None => vec![*s],
-            };
-            if let Some(at) = interpolate(&near, tr.t) {
+            let mut pair = [*s; 2];
+            if let Some(at) = interpolate(near(prev, s, &mut pair), tr.t) {
                 let e = error_at(&at, &tr);
                 for (q, x) in m.sq.iter_mut().zip(e) {
                     *q += x * x;
@@ -212,11 +223,8 @@ impl<'a> RunWriter<'a> {
             if fix.t > s.t {
                 break;
             }
-            let near = match self.prev {
-                Some(p) => vec![p, *s],
-                None => vec![*s],
-            };
-            if let Some(e) = horizontal_error_at(&near, fix, &self.antenna) {
+            let mut pair = [*s; 2];
+            if let Some(e) = horizontal_error_at(near(self.prev, s, &mut pair), fix, &self.antenna) {
                 self.outage_errors.push((a, b, e));
             }
             self.next_outage += 1;
