@@ -6,6 +6,8 @@
 //! `cargo run --release -p vimu-sim --example pair_diff -- [SCALE] [OUT]`
 //! (SCALE 1.0 = the full 1783 s; OUT default: a temporary folder, removed afterwards);
 //! `... -- SCALE physics [rigid] [nocontact] [noconstraint]` times MuJoCo and control alone.
+//! `mujoco-mounts` anywhere after SCALE integrates the brackets inside MuJoCo (`model =
+//! "mujoco"`, as before the linear mounts) instead of beside it.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -77,8 +79,8 @@ fn physics_only(sc: &vimu_sim::Scenario, root: &Path, seconds: f64, variants: &[
     .unwrap();
     let h = sc.origin.heading_deg.to_radians();
     let route = vimu_sim::route::Route::new(&sc.route, h);
-    let mut car =
-        vimu_sim::car::Car::new(&xml, &file, route, sc.road_class, sc.engine, h, [1, 2, 3, 4]).unwrap();
+    let model = vimu_sim::rig::RigModel::new(&xml, &file, [&lowcost, &reference]);
+    let mut car = vimu_sim::car::Car::new(&model, route, sc.road_class, sc.engine, h, [1, 2, 3, 4]).unwrap();
     let steps = (seconds * 1000.0) as usize;
     let (start, cpu0) = (Instant::now(), thread_cpu_s());
     for _ in 0..steps {
@@ -94,15 +96,28 @@ fn physics_only(sc: &vimu_sim::Scenario, root: &Path, seconds: f64, variants: &[
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
+    let mut args: Vec<String> = std::env::args().collect();
+    let mujoco_mounts = args.iter().any(|a| a == "mujoco-mounts");
+    args.retain(|a| a != "mujoco-mounts");
     let scale: f64 = args
         .get(1)
         .map(|s| s.parse().expect("SCALE is a number"))
         .unwrap_or(1.0);
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
     let suite = SuiteSpec::load(&root.join("suites/smartpnt-like.toml")).expect("suite");
-    let jobs = suite.jobs(1, scale, None).expect("jobs");
-    let job = jobs.iter().find(|j| j.rel_dir == "test/Data09").expect("Data09");
+    let mut jobs = suite.jobs(1, scale, None).expect("jobs");
+    let job = jobs
+        .iter_mut()
+        .find(|j| j.rel_dir == "test/Data09")
+        .expect("Data09");
+    if mujoco_mounts {
+        for s in &mut job.scenario.sensor {
+            if let Some(m) = &mut s.mount {
+                m.model = vimu_sim::scenario::MountModel::Mujoco;
+            }
+        }
+    }
+    let job = &*job;
     let (out, temp) = match args.get(2) {
         Some(d) => (PathBuf::from(d), false),
         None => (

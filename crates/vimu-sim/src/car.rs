@@ -17,10 +17,9 @@ use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
-use std::path::Path;
 
 use crate::SimError;
-use crate::rig::{Platform, Rig, StepRecord};
+use crate::rig::{Platform, Rig, RigModel, StepRecord};
 use crate::road::RoadProfile;
 use crate::route::{A_DEC, Route};
 use crate::scenario::EngineSpec;
@@ -66,15 +65,15 @@ pub struct Car {
 
 impl Car {
     pub fn new(
-        xml: &str,
-        model_file: &Path,
+        model: &RigModel,
         route: Route,
         road_class: char,
         engine: EngineSpec,
         heading0: f64,
         seeds: [u64; 4],
     ) -> Result<Car, SimError> {
-        let mut rig = Rig::new(xml, model_file)?;
+        let model_file = model.file;
+        let mut rig = Rig::new(model)?;
         let id = |rig: &Rig, k, n: &str| rig.id(k, n, model_file);
         let chassis = id(&rig, MjtObjBase::mjOBJ_BODY, "chassis")?;
         let mut wheel_body = [0; 4];

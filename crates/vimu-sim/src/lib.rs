@@ -31,6 +31,7 @@ pub mod error;
 pub mod gnss;
 pub mod lidar;
 pub mod mjcf;
+pub mod mount;
 pub mod mujoco_run;
 pub mod multirotor;
 mod odometer;

@@ -2,8 +2,9 @@
 //!
 //! Vehicle models carry two markers, `<!--VIMU_MOUNTS-->` inside the body that carries the
 //! sensors and `<!--VIMU_SENSORS-->` inside `<sensor>`. For each IMU this inserts a mount
-//! (a site on the body, or a small body on a compliant bracket: three slide and three hinge
-//! joints with springs and dampers tuned to the requested resonances), a site `imu_<role>`
+//! (a site on the body, the base of a bracket that [`crate::mount`] moves beside MuJoCo with
+//! the bracket's mass on the body, or with `model = "mujoco"` a small body on the bracket's
+//! three slide and three hinge joints), a site `imu_<role>`
 //! and a gyro, accelerometer pair on it; for the GNSS antenna a site `antenna` with a
 //! velocimeter. So the scenario file, not the MJCF, says where each sensor sits, as in the
 //! sequence's `meta.toml`.
@@ -15,7 +16,7 @@
 use nalgebra::{UnitQuaternion, Vector3};
 use std::fmt::Write;
 
-use crate::scenario::{MountSpec, SensorSpec};
+use crate::scenario::{MountModel, SensorSpec};
 
 pub const MOUNTS_MARKER: &str = "<!--VIMU_MOUNTS-->";
 pub const SENSORS_MARKER: &str = "<!--VIMU_SENSORS-->";
@@ -38,67 +39,57 @@ fn mount_xml(out: &mut String, role: &str, spec: &SensorSpec) {
         "pos=\"{:.6} {:.6} {:.6}\" quat=\"{:.12} {:.12} {:.12} {:.12}\"",
         p.x, p.y, p.z, q.w, q.i, q.j, q.k
     );
-    match spec.mount {
-        None => {
-            let _ = writeln!(out, "      <site name=\"{site}\" {pose} size=\"0.02\"/>");
-        }
-        Some(MountSpec {
-            freq_hz,
-            rot_freq_hz,
-            damping_ratio,
-            mass_kg,
-            com_offset_m,
-        }) => {
-            // A box of half-sizes (a, a, 0.6a) with the given mass, its centre at the mass
-            // centre offset; its inertias about the hinge axes (through the sensing point,
-            // parallel-axis terms included) set the hinge stiffnesses, so each rotational
-            // resonance is the asked one with the other joints held.
-            let a = 0.03;
-            let h = [a, a, 0.6 * a];
-            let e = f * Vector3::from(com_offset_m);
-            let inertia = [
-                mass_kg * (h[1] * h[1] + h[2] * h[2]) / 3.0 + mass_kg * (e.y * e.y + e.z * e.z),
-                mass_kg * (h[0] * h[0] + h[2] * h[2]) / 3.0 + mass_kg * (e.x * e.x + e.z * e.z),
-                mass_kg * (h[0] * h[0] + h[1] * h[1]) / 3.0 + mass_kg * (e.x * e.x + e.y * e.y),
-            ];
-            let tau = 2.0 * std::f64::consts::PI;
-            let rot = rot_freq_hz.unwrap_or(freq_hz.map(|f| 1.3 * f));
-            let _ = writeln!(out, "      <body name=\"mount_{role}\" {pose}>");
-            // MuJoCo site axes are the sensor's x, -y, -z (FRD to FLU); a resonance "along y"
-            // is along the same line either way.
-            for (i, axis) in ["1 0 0", "0 1 0", "0 0 1"].iter().enumerate() {
-                let w = tau * freq_hz[i];
-                let k = mass_kg * w * w;
-                let cd = 2.0 * damping_ratio * mass_kg * w;
-                let _ = writeln!(
-                    out,
-                    "        <joint name=\"mount_{role}_t{i}\" type=\"slide\" axis=\"{axis}\" stiffness=\"{k:.6}\" damping=\"{cd:.6}\"/>"
-                );
-            }
-            for (i, axis) in ["1 0 0", "0 1 0", "0 0 1"].iter().enumerate() {
-                let wr = tau * rot[i];
-                let kr = inertia[i] * wr * wr;
-                let cr = 2.0 * damping_ratio * inertia[i] * wr;
-                let _ = writeln!(
-                    out,
-                    "        <joint name=\"mount_{role}_r{i}\" type=\"hinge\" axis=\"{axis}\" stiffness=\"{kr:.9}\" damping=\"{cr:.9}\"/>"
-                );
-            }
-            // No pos attribute without an offset, so that such models read as before.
-            let at = if e == Vector3::zeros() {
-                String::new()
-            } else {
-                format!(" pos=\"{:.6} {:.6} {:.6}\"", e.x, e.y, e.z)
-            };
-            let _ = writeln!(
-                out,
-                "        <geom type=\"box\" size=\"{} {} {}\"{at} mass=\"{mass_kg}\"/>",
-                h[0], h[1], h[2]
-            );
-            let _ = writeln!(out, "        <site name=\"{site}\" size=\"0.02\"/>");
-            let _ = writeln!(out, "      </body>");
-        }
+    let Some(mount) = spec.mount else {
+        let _ = writeln!(out, "      <site name=\"{site}\" {pose} size=\"0.02\"/>");
+        return;
+    };
+    let h = crate::mount::box_half_m();
+    let joints = crate::mount::Joints::of(&mount);
+    let e = joints.com;
+    if mount.model == MountModel::Linear {
+        // The bracket moves beside MuJoCo (crate::mount); its mass stays on the vehicle, at
+        // the mass centre it rests at.
+        let c = p + f * c * f * e;
+        let _ = writeln!(out, "      <site name=\"{site}\" {pose} size=\"0.02\"/>");
+        let _ = writeln!(
+            out,
+            "      <geom type=\"box\" size=\"{} {} {}\" pos=\"{:.6} {:.6} {:.6}\" quat=\"{:.12} {:.12} {:.12} {:.12}\" mass=\"{}\"/>",
+            h[0], h[1], h[2], c.x, c.y, c.z, q.w, q.i, q.j, q.k, mount.mass_kg
+        );
+        return;
     }
+    // A box of half-sizes (a, a, 0.6a) with the given mass, its centre at the mass centre
+    // offset, on three slides and three hinges (crate::mount::Joints).
+    let _ = writeln!(out, "      <body name=\"mount_{role}\" {pose}>");
+    // MuJoCo site axes are the sensor's x, -y, -z (FRD to FLU); a resonance "along y" is
+    // along the same line either way.
+    for (i, axis) in ["1 0 0", "0 1 0", "0 0 1"].iter().enumerate() {
+        let (k, cd) = (joints.stiffness[i], joints.damping[i]);
+        let _ = writeln!(
+            out,
+            "        <joint name=\"mount_{role}_t{i}\" type=\"slide\" axis=\"{axis}\" stiffness=\"{k:.6}\" damping=\"{cd:.6}\"/>"
+        );
+    }
+    for (i, axis) in ["1 0 0", "0 1 0", "0 0 1"].iter().enumerate() {
+        let (kr, cr) = (joints.stiffness[3 + i], joints.damping[3 + i]);
+        let _ = writeln!(
+            out,
+            "        <joint name=\"mount_{role}_r{i}\" type=\"hinge\" axis=\"{axis}\" stiffness=\"{kr:.9}\" damping=\"{cr:.9}\"/>"
+        );
+    }
+    // No pos attribute without an offset, so that such models read as before.
+    let at = if e == Vector3::zeros() {
+        String::new()
+    } else {
+        format!(" pos=\"{:.6} {:.6} {:.6}\"", e.x, e.y, e.z)
+    };
+    let _ = writeln!(
+        out,
+        "        <geom type=\"box\" size=\"{} {} {}\"{at} mass=\"{}\"/>",
+        h[0], h[1], h[2], mount.mass_kg
+    );
+    let _ = writeln!(out, "        <site name=\"{site}\" size=\"0.02\"/>");
+    let _ = writeln!(out, "      </body>");
 }
 
 /// The model text with mounts, sites and sensors inserted; `Err` names a missing marker.
@@ -140,7 +131,7 @@ pub fn complete(
 mod tests {
     use super::*;
     use crate::mujoco_run::SiteImu;
-    use crate::scenario::{OutputKind, SensorRole};
+    use crate::scenario::{MountSpec, OutputKind, SensorRole};
 
     fn bracket(com_offset_m: [f64; 3]) -> SensorSpec {
         SensorSpec {
@@ -156,6 +147,7 @@ mod tests {
                 damping_ratio: 0.1,
                 mass_kg: 0.15,
                 com_offset_m,
+                model: MountModel::Mujoco,
             }),
             output: OutputKind::Increments,
             unit_seed: None,
@@ -201,6 +193,32 @@ mod tests {
         // Without the offset gravity only translates the sensor.
         let level = settled_attitude(&bracket([0.0; 3]), "level");
         assert!(level.angle() < 1e-9, "{}", level.angle());
+    }
+
+    #[test]
+    fn a_linear_mount_leaves_a_rigid_site_and_its_mass_at_the_mass_centre() {
+        // Sensor 1 m ahead, yawed 90° right (FRD): MuJoCo mount axes are x = -y_world, so an
+        // offset 1 cm forward in the sensor's axes lies at -1 cm along MuJoCo's y.
+        let mut spec = bracket([0.01, 0.0, 0.0]);
+        spec.mount.as_mut().unwrap().model = MountModel::Linear;
+        spec.lever_arm_m = [1.0, 0.0, 0.0];
+        spec.mounting_rpy_deg = [0.0, 0.0, 90.0];
+        let mut out = String::new();
+        mount_xml(&mut out, "lowcost", &spec);
+        assert!(!out.contains("<joint") && !out.contains("<body"), "{out}");
+        let geom = out.lines().find(|l| l.contains("<geom")).unwrap();
+        let pos: Vec<f64> = geom
+            .split("pos=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap()
+            .split(' ')
+            .map(|x| x.parse().unwrap())
+            .collect();
+        assert_eq!(pos, vec![1.0, -0.01, 0.0], "{geom}");
+        assert!(geom.contains("mass=\"0.15\""), "{geom}");
     }
 
     #[test]

@@ -15,12 +15,11 @@ use mujoco_rs::prelude::*;
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use std::path::Path;
 
 use crate::SimError;
 use crate::car::SETTLE_S;
 use crate::mjcf::flip;
-use crate::rig::{Platform, Rig, StepRecord};
+use crate::rig::{Platform, Rig, RigModel, StepRecord};
 use crate::route::Route;
 use crate::scenario::FlightSpec;
 
@@ -59,14 +58,14 @@ pub struct Multirotor {
 
 impl Multirotor {
     pub fn new(
-        xml: &str,
-        model_file: &Path,
+        model: &RigModel,
         route: Route,
         flight: FlightSpec,
         heading0: f64,
         seed: u64,
     ) -> Result<Multirotor, SimError> {
-        let mut rig = Rig::new(xml, model_file)?;
+        let model_file = model.file;
+        let mut rig = Rig::new(model)?;
         let chassis = rig.id(MjtObjBase::mjOBJ_BODY, "chassis", model_file)?;
         let mut rotors = [0; 4];
         let mut rotor_pos = [Vector3::zeros(); 4];

@@ -5,6 +5,8 @@ use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 use crate::SimError;
 use crate::mjcf::{flip, imu_site};
+use crate::mount::LinearMount;
+use crate::scenario::{MountModel, MountSpec, SensorSpec};
 
 /// Pose and rate of one IMU site, in vimu frames: NED curvilinear offsets from the origin,
 /// attitude sensor-axes (FRD) to NED, body rate relative to NED in sensor axes.
@@ -13,8 +15,6 @@ pub struct SitePose {
     pub ned: Vector3<f64>,
     pub att: UnitQuaternion<f64>,
     pub rate: Vector3<f64>,
-    /// MuJoCo's own accelerometer at the site (flat, non-rotating world), sensor axes FRD.
-    pub mj_accel: Vector3<f64>,
 }
 
 /// One physics step's output.
@@ -44,11 +44,41 @@ pub trait Platform {
     fn data_mut(&mut self) -> &mut MjData<Box<MjModel>>;
 }
 
+/// A completed vehicle model: its MJCF text, the file it came from (for messages), and the
+/// brackets of the low-cost and the reference IMU that move beside MuJoCo.
+#[derive(Clone, Copy, Debug)]
+pub struct RigModel<'a> {
+    pub xml: &'a str,
+    pub file: &'a std::path::Path,
+    pub mounts: [Option<MountSpec>; 2],
+}
+
+impl<'a> RigModel<'a> {
+    /// `sensors` low-cost then reference: their mounts with `model = "linear"`.
+    pub fn new(xml: &'a str, file: &'a std::path::Path, sensors: [&SensorSpec; 2]) -> Self {
+        RigModel {
+            xml,
+            file,
+            mounts: sensors.map(|s| s.mount.filter(|m| m.model == MountModel::Linear)),
+        }
+    }
+}
+
+/// A bracket beside MuJoCo and where its sensor is at the state MuJoCo last derived.
+struct Bracket {
+    mount: LinearMount,
+    /// The site's body, for its angular acceleration.
+    body: usize,
+    /// Position (MuJoCo world), sensor-to-world rotation and sensor-axes rate.
+    now: (Vector3<f64>, Matrix3<f64>, Vector3<f64>),
+}
+
 pub(crate) struct Rig {
     pub data: MjData<Box<MjModel>>,
     pub dt: f64,
     imu: [(usize, usize, usize); 2],
     antenna: (usize, usize),
+    brackets: [Option<Bracket>; 2],
     model_file: std::path::PathBuf,
 }
 
@@ -57,8 +87,9 @@ fn mat(m: &[f64; 9]) -> Matrix3<f64> {
 }
 
 impl Rig {
-    pub fn new(xml: &str, model_file: &std::path::Path) -> Result<Rig, SimError> {
-        let model = MjModel::from_xml_string(xml).map_err(|e| SimError::Model {
+    pub fn new(rig: &RigModel) -> Result<Rig, SimError> {
+        let model_file = rig.file;
+        let model = MjModel::from_xml_string(rig.xml).map_err(|e| SimError::Model {
             file: model_file.to_path_buf(),
             what: e.to_string(),
         })?;
@@ -96,11 +127,19 @@ impl Rig {
                 what: format!("timestep {dt} s: vimu-sim runs MuJoCo at 1 kHz (timestep 0.001)"),
             });
         }
+        let brackets = std::array::from_fn(|k| {
+            rig.mounts[k].map(|m| Bracket {
+                mount: LinearMount::new(&m, dt),
+                body: model.site_bodyid()[imu[k].0] as usize,
+                now: (Vector3::zeros(), Matrix3::identity(), Vector3::zeros()),
+            })
+        });
         Ok(Rig {
             data: MjData::new(Box::new(model)),
             dt,
             imu,
             antenna,
+            brackets,
             model_file: model_file.to_path_buf(),
         })
     }
@@ -148,8 +187,35 @@ impl Rig {
                 });
             }
         }
+        self.move_brackets();
         // As from the clock after the step (not `t` above), so that the stamps keep their bits.
         Ok(self.data.time() - self.dt - settle_s)
+    }
+
+    /// Each bracket's sensor pose at the state MuJoCo derived in the last step, then the
+    /// bracket's own step under the base motion of that state.
+    fn move_brackets(&mut self) {
+        let d = &self.data;
+        let sd = d.sensordata();
+        for (k, b) in self.brackets.iter_mut().enumerate() {
+            let Some(b) = b else { continue };
+            let (site, gyro, acc) = self.imu[k];
+            let p = d.site_xpos()[site];
+            let r = mat(&d.site_xmat()[site]);
+            let base_rate = Vector3::new(sd[gyro], sd[gyro + 1], sd[gyro + 2]);
+            let def = b.mount.deflection();
+            let rot = def.rotation();
+            b.now = (
+                Vector3::new(p[0], p[1], p[2]) + r * def.x,
+                r * rot,
+                def.sensor_rate(&base_rate),
+            );
+            // cacc: the body's angular acceleration first, in world axes.
+            let c = d.cacc()[b.body];
+            let alpha = r.transpose() * Vector3::new(c[0], c[1], c[2]);
+            let force = Vector3::new(sd[acc], sd[acc + 1], sd[acc + 2]);
+            b.mount.advance(&force, &alpha);
+        }
     }
 
     pub fn id(&self, kind: MjtObjBase, name: &str, file: &std::path::Path) -> Result<usize, SimError> {
@@ -168,23 +234,25 @@ impl Rig {
         let d = &self.data;
         let sd = d.sensordata();
         let v3 = |a: usize| Vector3::new(sd[a], sd[a + 1], sd[a + 2]);
-        let mut imu = [SitePose {
-            ned: Vector3::zeros(),
-            att: UnitQuaternion::identity(),
-            rate: Vector3::zeros(),
-            mj_accel: Vector3::zeros(),
-        }; 2];
-        for (k, &(site, gyro, acc)) in self.imu.iter().enumerate() {
-            let p = d.site_xpos()[site];
-            let r = mat(&d.site_xmat()[site]);
-            let c = f * r * f;
-            imu[k] = SitePose {
-                ned: f * Vector3::new(p[0], p[1], p[2]),
-                att: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(c)),
-                rate: f * v3(gyro),
-                mj_accel: f * v3(acc),
+        let imu: [SitePose; 2] = std::array::from_fn(|k| {
+            let (site, gyro, _) = self.imu[k];
+            let (p, r, w) = match &self.brackets[k] {
+                Some(b) => b.now,
+                None => {
+                    let p = d.site_xpos()[site];
+                    (
+                        Vector3::new(p[0], p[1], p[2]),
+                        mat(&d.site_xmat()[site]),
+                        v3(gyro),
+                    )
+                }
             };
-        }
+            SitePose {
+                ned: f * p,
+                att: UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(f * r * f)),
+                rate: f * w,
+            }
+        });
         let (site, vel) = self.antenna;
         let p = d.site_xpos()[site];
         let r = mat(&d.site_xmat()[site]);

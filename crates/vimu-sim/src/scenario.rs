@@ -90,6 +90,27 @@ pub struct MountSpec {
     /// about its vertical axis. Zero (the default): translation and rotation uncoupled.
     #[serde(default, skip_serializing_if = "is_zero3")]
     pub com_offset_m: [f64; 3],
+    /// How the bracket moves: `linear` (the default) solves it exactly beside MuJoCo from the
+    /// base's motion (`vimu_sim::mount`); `mujoco` puts its six joints into the MuJoCo model,
+    /// as every data set was simulated before the linear mount existed: slower, and with the
+    /// sensor's reaction on the vehicle.
+    #[serde(default, skip_serializing_if = "MountModel::is_linear")]
+    pub model: MountModel,
+}
+
+/// Where a compliant bracket is integrated (see [`MountSpec::model`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MountModel {
+    #[default]
+    Linear,
+    Mujoco,
+}
+
+impl MountModel {
+    fn is_linear(&self) -> bool {
+        *self == MountModel::Linear
+    }
 }
 
 fn default_mount_mass() -> f64 {

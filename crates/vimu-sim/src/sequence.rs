@@ -21,7 +21,7 @@ use vimu_io::{GnssWriter, ImuEntry, ImuKind, ImuRole, ImuWriter, Sequence, Truth
 use crate::car::{Car, SETTLE_S};
 use crate::gnss::Receiver;
 use crate::mjcf;
-use crate::rig::{Platform, StepRecord};
+use crate::rig::{Platform, RigModel, StepRecord};
 use crate::route::Route;
 use crate::scenario::{OutputKind, Platform as PlatformKind, Scenario, Scene, SensorRole, SensorSpec};
 use crate::{SimError, derive_seed};
@@ -369,10 +369,10 @@ fn build_platform(sc: &Scenario, ctx: &SimContext) -> Result<(Box<dyn Platform>,
     })?;
     let heading0 = sc.origin.heading_deg.to_radians();
     let route = Route::new(&sc.route, heading0);
+    let model = RigModel::new(&xml, &model_file, [&low, &refr]);
     let platform: Box<dyn Platform> = match sc.platform {
         PlatformKind::Car => Box::new(Car::new(
-            &xml,
-            &model_file,
+            &model,
             route.clone(),
             sc.road_class,
             sc.engine,
@@ -385,8 +385,7 @@ fn build_platform(sc: &Scenario, ctx: &SimContext) -> Result<(Box<dyn Platform>,
             ],
         )?),
         PlatformKind::Multirotor => Box::new(crate::multirotor::Multirotor::new(
-            &xml,
-            &model_file,
+            &model,
             route.clone(),
             sc.flight.expect("check() requires [flight]"),
             heading0,

@@ -248,3 +248,55 @@ fn ideal_lowcost_is_the_rigid_chassis_seen_from_the_lowcost_site() {
     assert!(ms[0] < 0.05 * ms[1], "0.1 s means {ms:?}");
     std::fs::remove_dir_all(&out).ok();
 }
+
+#[test]
+fn the_linear_bracket_moves_its_sensor_as_mujocos_joint_chain_does() {
+    // The same drive three times: brackets beside MuJoCo (the default), inside it (six joints
+    // per bracket), and none. The error-free low-cost IMU less the rigid run's is the
+    // bracket's own motion; the two bracket models must agree sample by sample. They differ by
+    // MuJoCo's step of the joints (explicit springs, implicit dampers at 1 kHz), which the
+    // exact solution does not have: a few per cent of the power near the 70-75 Hz modes.
+    let run = |tag: &str, model: Option<vimu_sim::scenario::MountModel>| {
+        let mut sc = car_scenario(tag, 8, ROUTE);
+        for s in &mut sc.sensor {
+            match model {
+                Some(m) => s.mount.as_mut().unwrap().model = m,
+                None => s.mount = None,
+            }
+        }
+        let out = tmp(tag);
+        vimu_sim::simulate_sequence(&sc, &ctx(), &out, 25.0, &mut |_| {}).unwrap();
+        let seq = Sequence::open(&out).unwrap();
+        let imu = seq.read_imu(ImuRole::IdealLowcost).unwrap().unwrap().to_rates();
+        std::fs::remove_dir_all(&out).ok();
+        imu
+    };
+    use vimu_sim::scenario::MountModel;
+    let (lin, mj, rigid) = (
+        run("linear", Some(MountModel::Linear)),
+        run("mujoco", Some(MountModel::Mujoco)),
+        run("none", None),
+    );
+    // From 12 s on: driving, well after the settling transients.
+    let from = 12 * 200;
+    for ch in 0..6 {
+        let get = |s: &vimu_core::RateSample| if ch < 3 { s.gyro[ch] } else { s.accel[ch - 3] };
+        let (mut ll, mut mm, mut lm, mut dd) = (0.0, 0.0, 0.0, 0.0);
+        for k in from..rigid.len() {
+            let (a, b) = (get(&lin[k]) - get(&rigid[k]), get(&mj[k]) - get(&rigid[k]));
+            ll += a * a;
+            mm += b * b;
+            lm += a * b;
+            dd += (a - b) * (a - b);
+        }
+        let (ratio, corr, rel) = ((ll / mm).sqrt(), lm / (ll * mm).sqrt(), (dd / mm).sqrt());
+        eprintln!(
+            "channel {ch}: RMS linear / MuJoCo {ratio:.4}, correlation {corr:.4}, difference {rel:.3} of MuJoCo's"
+        );
+        assert!((ratio - 1.0).abs() < 0.05, "channel {ch}: RMS ratio {ratio}");
+        assert!(
+            corr > 0.97 && rel < 0.25,
+            "channel {ch}: correlation {corr}, difference {rel}"
+        );
+    }
+}
