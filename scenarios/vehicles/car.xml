@@ -13,10 +13,16 @@
      conaffinity 1<<i); nothing else collides. That gives an endless rough road at the cost
      of four sphere-plane contacts.
 
-     vimu-sim inserts the IMU mounts (one body per sensor, rigid or on a compliant bracket),
-     the GNSS antenna site and their sensors at the two VIMU markers below. -->
+     vimu-sim inserts the IMU mounts (one site per sensor, rigid or the base of a compliant
+     bracket that moves beside MuJoCo), the GNSS antenna site and their sensors at the two
+     VIMU markers below.
+
+     Timestep 1/600 s: the slowest physics rate that a 200 Hz IMU and the 1-20 Hz receivers
+     divide whose statistics stay within about 2 % of 1 kHz's (docs/simulator.md, "Physics
+     rate"); 1/400 s moved the gyro statistics by 3-5 %. The car's own modes (1.2 Hz body,
+     12 Hz wheel hop, 9 Hz steering servo) are far below it. -->
 <mujoco model="vimu_car">
-  <option timestep="0.001" gravity="0 0 -9.81" integrator="implicitfast" cone="elliptic" impratio="20"/>
+  <option timestep="0.0016666666666666668" gravity="0 0 -9.81" integrator="implicitfast" cone="elliptic" impratio="20"/>
   <default>
     <geom contype="0" conaffinity="0" friction="1.0 0.005 0.0001"/>
     <default class="tire">

@@ -7,7 +7,8 @@
 //! (SCALE 1.0 = the full 1783 s; OUT default: a temporary folder, removed afterwards);
 //! `... -- SCALE physics [rigid] [nocontact] [noconstraint]` times MuJoCo and control alone.
 //! `mujoco-mounts` anywhere after SCALE integrates the brackets inside MuJoCo (`model =
-//! "mujoco"`, as before the linear mounts) instead of beside it.
+//! "mujoco"`) instead of beside it and steps the car at 1 kHz (`physics_hz = 1000`): the
+//! simulator as it was before the linear mounts.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -79,9 +80,12 @@ fn physics_only(sc: &vimu_sim::Scenario, root: &Path, seconds: f64, variants: &[
     .unwrap();
     let h = sc.origin.heading_deg.to_radians();
     let route = vimu_sim::route::Route::new(&sc.route, h);
-    let model = vimu_sim::rig::RigModel::new(&xml, &file, [&lowcost, &reference]);
+    let model = vimu_sim::rig::RigModel {
+        physics_hz: sc.physics_hz,
+        ..vimu_sim::rig::RigModel::new(&xml, &file, [&lowcost, &reference])
+    };
     let mut car = vimu_sim::car::Car::new(&model, route, sc.road_class, sc.engine, h, [1, 2, 3, 4]).unwrap();
-    let steps = (seconds * 1000.0) as usize;
+    let steps = (seconds * car.physics_hz() as f64) as usize;
     let (start, cpu0) = (Instant::now(), thread_cpu_s());
     for _ in 0..steps {
         car.step().unwrap();
@@ -111,6 +115,7 @@ fn main() {
         .find(|j| j.rel_dir == "test/Data09")
         .expect("Data09");
     if mujoco_mounts {
+        job.scenario.physics_hz = Some(1000);
         for s in &mut job.scenario.sensor {
             if let Some(m) = &mut s.mount {
                 m.model = vimu_sim::scenario::MountModel::Mujoco;
@@ -137,7 +142,7 @@ fn main() {
     vimu_sim::simulate_sequence(&job.scenario, &ctx, &out, job.duration_s, &mut |_| {}).expect("simulate");
     let (wall, cpu) = (start.elapsed().as_secs_f64(), thread_cpu_s() - cpu0);
     println!(
-        "Data09 x {scale}: {:.0} s simulated in {wall:.1} s wall, {cpu:.1} s CPU = {:.1} simulated s per CPU s ({:.1} per wall s; MuJoCo 1 kHz car, 2 IMUs + ideal, GNSS, truth, CSV)",
+        "Data09 x {scale}: {:.0} s simulated in {wall:.1} s wall, {cpu:.1} s CPU = {:.1} simulated s per CPU s ({:.1} per wall s; MuJoCo car, 2 IMUs + ideal, GNSS, truth, CSV)",
         job.duration_s,
         job.duration_s / cpu,
         job.duration_s / wall

@@ -369,8 +369,8 @@ struct Observed {
 }
 
 impl Platform for Car {
-    fn dt(&self) -> f64 {
-        self.rig.dt
+    fn physics_hz(&self) -> usize {
+        self.rig.hz
     }
 
     fn data_mut(&mut self) -> &mut MjData<Box<MjModel>> {

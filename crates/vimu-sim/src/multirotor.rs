@@ -336,8 +336,8 @@ struct Target {
 }
 
 impl Platform for Multirotor {
-    fn dt(&self) -> f64 {
-        self.rig.dt
+    fn physics_hz(&self) -> usize {
+        self.rig.hz
     }
 
     fn data_mut(&mut self) -> &mut MjData<Box<MjModel>> {

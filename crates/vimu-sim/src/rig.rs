@@ -38,8 +38,8 @@ pub struct StepRecord {
 pub trait Platform {
     /// Advances one physics step and reports the state the step started from.
     fn step(&mut self) -> Result<StepRecord, SimError>;
-    /// Physics step, s.
-    fn dt(&self) -> f64;
+    /// Physics steps per second (the model's timestep is exactly its inverse).
+    fn physics_hz(&self) -> usize;
     /// The MuJoCo state, for sensors that query the scene (the LiDAR's ray casts).
     fn data_mut(&mut self) -> &mut MjData<Box<MjModel>>;
 }
@@ -51,6 +51,8 @@ pub struct RigModel<'a> {
     pub xml: &'a str,
     pub file: &'a std::path::Path,
     pub mounts: [Option<MountSpec>; 2],
+    /// Steps per second in place of the model's timestep.
+    pub physics_hz: Option<u32>,
 }
 
 impl<'a> RigModel<'a> {
@@ -60,6 +62,7 @@ impl<'a> RigModel<'a> {
             xml,
             file,
             mounts: sensors.map(|s| s.mount.filter(|m| m.model == MountModel::Linear)),
+            physics_hz: None,
         }
     }
 }
@@ -76,6 +79,7 @@ struct Bracket {
 pub(crate) struct Rig {
     pub data: MjData<Box<MjModel>>,
     pub dt: f64,
+    pub hz: usize,
     imu: [(usize, usize, usize); 2],
     antenna: (usize, usize),
     brackets: [Option<Bracket>; 2],
@@ -120,11 +124,19 @@ impl Rig {
             );
         }
         let antenna = (site("antenna")?, sensor("antenna_vel")?);
+        let mut model = model;
+        if let Some(hz) = rig.physics_hz {
+            model.opt_mut().timestep = 1.0 / f64::from(hz);
+        }
         let dt = model.opt().timestep;
-        if (dt - 0.001).abs() > 1e-12 {
+        let hz = (1.0 / dt).round();
+        if !((100.0..=10_000.0).contains(&hz) && (hz * dt - 1.0).abs() < 1e-9) {
             return Err(SimError::Model {
                 file: model_file.to_path_buf(),
-                what: format!("timestep {dt} s: vimu-sim runs MuJoCo at 1 kHz (timestep 0.001)"),
+                what: format!(
+                    "timestep {dt} s must be 1/N s for a whole N of 100 to 10000 steps per second \
+                     (0.001 for 1 kHz, 0.0016666666666666668 for 600 Hz)"
+                ),
             });
         }
         let brackets = std::array::from_fn(|k| {
@@ -137,6 +149,7 @@ impl Rig {
         Ok(Rig {
             data: MjData::new(Box::new(model)),
             dt,
+            hz: hz as usize,
             imu,
             antenna,
             brackets,

@@ -281,6 +281,11 @@ pub struct Scenario {
     /// `vehicles/quadrotor.xml` in the scenarios folder.
     #[serde(default)]
     pub model: Option<String>,
+    /// Physics steps per second, in place of the model's own timestep (the car's is 600 Hz;
+    /// 1000 gives data sets as simulated before it moved there). Every sensor rate must
+    /// divide it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub physics_hz: Option<u32>,
     /// Seconds to simulate; default: the route's nominal time plus 10 s.
     #[serde(default)]
     pub duration_s: Option<f64>,
@@ -432,13 +437,14 @@ impl Scenario {
         if !(fin(o.h_m) && o.h_m.abs() < 1e4 && fin(o.heading_deg)) {
             bad.push("origin.h_m and origin.heading_deg must be finite (|h| < 10 km)".into());
         }
+        if let Some(hz) = self.physics_hz
+            && !(100..=10_000).contains(&hz)
+        {
+            bad.push(format!("physics_hz {hz} must be within 100..10000"));
+        }
+        // Whether it divides the model's physics rate is checked with the model.
         if !(fin(self.rate_hz) && (10.0..=1000.0).contains(&self.rate_hz)) {
             bad.push(format!("rate_hz {} must be within 10..1000", self.rate_hz));
-        } else if ((1000.0 / self.rate_hz) - (1000.0 / self.rate_hz).round()).abs() > 1e-9 {
-            bad.push(format!(
-                "rate_hz {} must divide the 1 kHz physics rate (1000 / rate a whole number)",
-                self.rate_hz
-            ));
         }
         if let Some(d) = self.duration_s
             && !(fin(d) && d > 0.0 && d < 1e7)
@@ -536,7 +542,7 @@ impl Scenario {
                 let ok = |f: &f64| fin(*f) && (1.0..=150.0).contains(f);
                 if !(m.freq_hz.iter().all(ok) && rot.iter().all(ok)) {
                     bad.push(format!(
-                        "sensor {n}: mount frequencies must be within 1..150 Hz (1 kHz physics)"
+                        "sensor {n}: mount frequencies must be within 1..150 Hz (below the physics' Nyquist rate)"
                     ));
                 }
                 if !(fin(m.damping_ratio) && m.damping_ratio > 0.0 && m.damping_ratio <= 2.0) {
@@ -559,13 +565,8 @@ impl Scenario {
     fn check_gnss_and_extras(&self, bad: &mut Vec<String>) {
         let fin = |x: f64| x.is_finite();
         let g = &self.gnss;
-        if !(fin(g.rate_hz) && g.rate_hz > 0.0 && g.rate_hz <= 20.0)
-            || ((1000.0 / g.rate_hz) - (1000.0 / g.rate_hz).round()).abs() > 1e-9
-        {
-            bad.push(format!(
-                "gnss.rate_hz {} must be within (0, 20] and divide 1 kHz",
-                g.rate_hz
-            ));
+        if !(fin(g.rate_hz) && g.rate_hz > 0.0 && g.rate_hz <= 20.0) {
+            bad.push(format!("gnss.rate_hz {} must be within (0, 20]", g.rate_hz));
         }
         if g.antenna_lever_arm_m.iter().any(|x| !(fin(*x) && x.abs() <= 5.0)) {
             bad.push("gnss.antenna_lever_arm_m must be finite, <= 5 m".into());

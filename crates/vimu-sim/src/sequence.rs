@@ -30,9 +30,8 @@ pub mod along;
 
 /// Seconds of output per chunk.
 const CHUNK_S: f64 = 10.0;
-/// Physics steps of overlap on each side of a chunk.
-const OVERLAP_STEPS: usize = 100;
-const PHYSICS_HZ: usize = 1000;
+/// Seconds of physics of overlap on each side of a chunk.
+const OVERLAP_S: f64 = 0.1;
 
 pub const LOWCOST_FILE: &str = "imu_lowcost.csv";
 pub const REFERENCE_FILE: &str = "imu_reference.csv";
@@ -322,7 +321,10 @@ pub fn simulate_sequence(
         source,
     })?;
     let mut w = Writers::create(sc, ctx, out, &mut *platform, &model_file)?;
-    let plan = Plan::new(sc, duration);
+    let plan = Plan::new(sc, duration, platform.physics_hz()).map_err(|what| SimError::Model {
+        file: model_file.clone(),
+        what,
+    })?;
     let mut run = Run::new(&route);
     for i in 0..plan.total_steps {
         let mut rec: StepRecord = platform.step()?;
@@ -369,7 +371,10 @@ fn build_platform(sc: &Scenario, ctx: &SimContext) -> Result<(Box<dyn Platform>,
     })?;
     let heading0 = sc.origin.heading_deg.to_radians();
     let route = Route::new(&sc.route, heading0);
-    let model = RigModel::new(&xml, &model_file, [&low, &refr]);
+    let model = RigModel {
+        physics_hz: sc.physics_hz,
+        ..RigModel::new(&xml, &model_file, [&low, &refr])
+    };
     let platform: Box<dyn Platform> = match sc.platform {
         PlatformKind::Car => Box::new(Car::new(
             &model,
@@ -460,6 +465,8 @@ impl Writers {
 struct Plan {
     duration: f64,
     dt_out: f64,
+    physics_hz: usize,
+    overlap_steps: usize,
     steps_per_out: usize,
     steps_per_odometer: usize,
     steps_per_gnss: usize,
@@ -470,29 +477,49 @@ struct Plan {
 }
 
 impl Plan {
-    fn new(sc: &Scenario, duration: f64) -> Self {
+    /// `Err` when a sensor's rate does not divide the model's physics rate.
+    fn new(sc: &Scenario, duration: f64, physics_hz: usize) -> Result<Self, String> {
+        let hz = physics_hz as f64;
+        let steps = |what: &str, rate: f64| {
+            let n = hz / rate;
+            if (n - n.round()).abs() > 1e-9 || n.round() < 1.0 {
+                Err(format!(
+                    "{what} {rate} Hz does not divide the model's physics rate of {physics_hz} Hz \
+                     (timestep 1/{physics_hz} s); choose a rate that does, or a model timestep of \
+                     1/N s with N a multiple of it"
+                ))
+            } else {
+                Ok(n.round() as usize)
+            }
+        };
         let rate = sc.rate_hz;
-        let steps_per_out = (PHYSICS_HZ as f64 / rate).round() as usize;
-        let settle_steps = (SETTLE_S * PHYSICS_HZ as f64).round() as usize;
+        let steps_per_out = steps("the IMU rate_hz", rate)?;
+        let steps_per_gnss = steps("gnss.rate_hz", sc.gnss.rate_hz)?;
+        let steps_per_odometer = match sc.odometer {
+            Some(o) => steps("odometer.rate_hz", o.rate_hz)?,
+            None => 1,
+        };
+        let settle_steps = (SETTLE_S * hz).round() as usize;
+        let overlap_steps = (OVERLAP_S * hz).round() as usize;
         let n_out = (duration * rate).round() as usize;
-        Plan {
+        Ok(Plan {
             duration,
             dt_out: 1.0 / rate,
+            physics_hz,
+            overlap_steps,
             steps_per_out,
-            steps_per_odometer: sc
-                .odometer
-                .map_or(1, |o| ((PHYSICS_HZ as f64 / o.rate_hz).round() as usize).max(1)),
-            steps_per_gnss: (PHYSICS_HZ as f64 / sc.gnss.rate_hz).round() as usize,
+            steps_per_odometer,
+            steps_per_gnss,
             settle_steps,
             n_out,
-            total_steps: settle_steps + n_out * steps_per_out + OVERLAP_STEPS + 1,
+            total_steps: settle_steps + n_out * steps_per_out + overlap_steps + 1,
             chunk_out: (CHUNK_S * rate).round() as usize,
-        }
+        })
     }
 
     /// The time of physics step `i` (negative while the vehicle settles).
     fn t_of(&self, i: usize) -> f64 {
-        i as f64 / PHYSICS_HZ as f64 - SETTLE_S
+        i as f64 / self.physics_hz as f64 - SETTLE_S
     }
 }
 
@@ -583,11 +610,11 @@ impl<'a> Run<'a> {
         Ok(())
     }
 
-    /// The next output chunk is ready once the physics is OVERLAP_STEPS past its last
+    /// The next output chunk is ready once the physics is the overlap past its last
     /// interval (or the physics has ended).
     fn chunk_due(&self, i: usize, plan: &Plan) -> bool {
         let last_k = (self.done_out + plan.chunk_out).min(plan.n_out);
-        let need_step = plan.settle_steps + last_k * plan.steps_per_out + OVERLAP_STEPS;
+        let need_step = plan.settle_steps + last_k * plan.steps_per_out + plan.overlap_steps;
         i == need_step || (i + 1 == plan.total_steps && self.done_out < plan.n_out)
     }
 
@@ -606,7 +633,7 @@ impl<'a> Run<'a> {
         for k in self.done_out + 1..=k_end {
             let (t0, t1) = ((k - 1) as f64 * plan.dt_out, k as f64 * plan.dt_out);
             let t_first = self.buf[0].front().map_or(t1, |s| s.t);
-            let step = ((t1 - t_first) * PHYSICS_HZ as f64).round() as usize;
+            let step = ((t1 - t_first) * plan.physics_hz as f64).round() as usize;
             let load = f64::from(u8::from(self.engine.get(step).copied().unwrap_or(false)));
             w.imu.interval(&splines, t0, t1, load)?;
         }
@@ -614,7 +641,7 @@ impl<'a> Run<'a> {
         progress(self.done_out as f64 * plan.dt_out);
         // Keep only the overlap before the next chunk's first interval.
         let keep_from = plan.t_of(plan.settle_steps + self.done_out * plan.steps_per_out)
-            - OVERLAP_STEPS as f64 / PHYSICS_HZ as f64;
+            - plan.overlap_steps as f64 / plan.physics_hz as f64;
         while self.buf[0].front().is_some_and(|s| s.t < keep_from - 1e-9) {
             self.buf[0].pop_front();
             self.engine.pop_front();
@@ -640,7 +667,7 @@ fn finish(sc: &Scenario, out: &Path, plan: &Plan, w: Writers, run: Run) -> Resul
     if let Some(l) = w.lidar {
         l.finish()?;
     }
-    let mut meta = build_meta(sc, &names, &run.scene_times, duration);
+    let mut meta = build_meta(sc, &names, &run.scene_times, duration, Some(plan.physics_hz));
     if let Some(o) = w.odometer {
         meta.odometer = Some(vimu_io::OdometerEntry {
             file: ODOMETER_FILE.into(),
@@ -679,6 +706,7 @@ fn build_meta(
     names: &[String; 2],
     scene_times: &[(f64, f64, Scene)],
     duration: f64,
+    physics_hz: Option<usize>,
 ) -> SequenceMeta {
     let mut meta = SequenceMeta::new(
         sc.name.clone(),
@@ -733,7 +761,9 @@ fn build_meta(
     x.insert("scenario".into(), sc.name.clone().into());
     x.insert("scenario_file".into(), SCENARIO_FILE.into());
     x.insert("duration_s".into(), duration.into());
-    x.insert("physics_rate_hz".into(), (PHYSICS_HZ as i64).into());
+    if let Some(hz) = physics_hz {
+        x.insert("physics_rate_hz".into(), (hz as i64).into());
+    }
     x.insert(
         "frames".into(),
         "IMU files in each sensor's own axes (FRD); truth: position, velocity (NED) and attitude \

@@ -254,10 +254,12 @@ fn the_linear_bracket_moves_its_sensor_as_mujocos_joint_chain_does() {
     // The same drive three times: brackets beside MuJoCo (the default), inside it (six joints
     // per bracket), and none. The error-free low-cost IMU less the rigid run's is the
     // bracket's own motion; the two bracket models must agree sample by sample. They differ by
-    // MuJoCo's step of the joints (explicit springs, implicit dampers at 1 kHz), which the
-    // exact solution does not have: a few per cent of the power near the 70-75 Hz modes.
+    // MuJoCo's step of the joints (explicit springs, implicit dampers), which the exact
+    // solution does not have: at 1 kHz a few per cent of the power near the 70-75 Hz modes,
+    // so the car runs at 1 kHz here (its default 600 Hz doubles MuJoCo's error).
     let run = |tag: &str, model: Option<vimu_sim::scenario::MountModel>| {
         let mut sc = car_scenario(tag, 8, ROUTE);
+        sc.physics_hz = Some(1000);
         for s in &mut sc.sensor {
             match model {
                 Some(m) => s.mount.as_mut().unwrap().model = m,
@@ -299,4 +301,33 @@ fn the_linear_bracket_moves_its_sensor_as_mujocos_joint_chain_does() {
             "channel {ch}: correlation {corr}, difference {rel}"
         );
     }
+}
+
+#[test]
+fn rates_that_do_not_divide_the_physics_rate_and_odd_timesteps_are_errors_naming_the_model() {
+    // The car steps at 600 Hz: a 125 Hz IMU (1 kHz / 8) would need 4.8 steps per sample.
+    let mut sc = car_scenario("odd-rate", 1, ROUTE);
+    sc.rate_hz = 125.0;
+    let out = tmp("odd-rate");
+    let e = vimu_sim::simulate_sequence(&sc, &ctx(), &out, 5.0, &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("car.xml") && e.contains("125 Hz") && e.contains("600 Hz"),
+        "{e}"
+    );
+    // A timestep that is not 1/N s.
+    let car = std::fs::read_to_string(scenarios().join("vehicles/car.xml")).unwrap();
+    std::fs::write(
+        out.join("odd.xml"),
+        car.replace("timestep=\"0.0016666666666666668\"", "timestep=\"0.0013\""),
+    )
+    .unwrap();
+    let mut sc = car_scenario("odd-step", 1, ROUTE);
+    sc.model = Some(out.join("odd.xml").display().to_string());
+    let e = vimu_sim::simulate_sequence(&sc, &ctx(), &out.join("seq"), 5.0, &mut |_| {})
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("odd.xml") && e.contains("timestep 0.0013"), "{e}");
+    std::fs::remove_dir_all(&out).ok();
 }

@@ -152,9 +152,8 @@ pub fn simulate_along(
     let names = imu_out.finish()?;
     gnss_w.finish()?;
     let scene_times = vec![(t_begin, t_last, scene)];
-    let mut meta = build_meta(&resolved, &names, &scene_times, duration);
+    let mut meta = build_meta(&resolved, &names, &scene_times, duration, None);
     meta.time_scale = given.time_scale;
-    meta.extra.remove("physics_rate_hz");
     meta.extra
         .insert("trajectory".into(), given.source.clone().into());
     meta.extra.insert(
