@@ -7,9 +7,10 @@
 //! 1. [`scenario`]: the TOML scenario (route, scenes, origin, sensors, GNSS, seed).
 //! 2. [`mjcf`] completes the vehicle model with one mount and site per IMU (lever arm,
 //!    mounting rotation, rigid or compliant bracket) and the antenna site.
-//! 3. [`car`] / [`multirotor`] step MuJoCo at 1 kHz along the [`route`] (pure pursuit + PI
+//! 3. [`car`] / [`multirotor`] step MuJoCo (car 600 Hz, multirotor 1 kHz) along the [`route`] (pure pursuit + PI
 //!    speed; rough road after ISO 8608 in [`road`]; engine or rotor vibration).
-//! 4. [`sequence`] streams the motion in chunks: each IMU site's 1 kHz poses, mapped onto
+//! 4. [`sequence`] streams the motion in chunks: each IMU site's poses at every physics step
+//!    (a compliant bracket's solved beside MuJoCo by [`mount`]), mapped onto
 //!    WGS84 with vimu-core's [`vimu_core::Curvilinear`] frame at the scenario origin, become a
 //!    [`vimu_core::SplineTrajectory`] (with overlap between chunks); vimu-core's exact
 //!    [`vimu_core::ideal_increments`] (Earth rate, transport rate, normal gravity) gives the

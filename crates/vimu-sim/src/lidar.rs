@@ -13,7 +13,7 @@
 //! range plus white Gaussian noise, and the known plane it lies on.
 //!
 //! Poses between physics steps are interpolated (linear position, slerp attitude) between the
-//! two 1 kHz states around the firing time.
+//! two physics states around the firing time.
 
 use mujoco_rs::prelude::*;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};

@@ -20,7 +20,7 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use crate::mjcf::flip;
+use crate::scene::flip;
 use crate::scenario::MountSpec;
 
 /// Half-sizes of the box that carries the sensor's mass (MuJoCo mount axes), m.

@@ -1,10 +1,10 @@
 //! One sequence, end to end, streamed in chunks to a vimu sequence folder.
 //!
-//! MuJoCo runs ahead of the output by an overlap of 0.1 s (100 knots). For each 10 s chunk
-//! the 1 kHz poses of each IMU site over the chunk and both overlaps become one spline
+//! MuJoCo runs ahead of the output by an overlap of 0.1 s (60 knots at 600 Hz). For each 10 s chunk
+//! the physics-rate poses of each IMU site over the chunk and both overlaps become one spline
 //! trajectory; the 200 Hz intervals whose ends fall in the chunk are integrated on it, the
 //! samples older than the overlap are dropped, and the next chunk starts. A not-a-knot
-//! spline's end effects decay by ~0.27 per knot, so after 100 knots two neighbouring chunks'
+//! spline's end effects decay by ~0.27 per knot, so after 60 knots two neighbouring chunks'
 //! splines agree to rounding inside the chunk: no seam shows in the output.
 
 use nalgebra::Vector3;
