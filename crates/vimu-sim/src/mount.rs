@@ -20,8 +20,8 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use crate::scene::flip;
 use crate::scenario::MountSpec;
+use crate::scene::flip;
 
 /// Half-sizes of the box that carries the sensor's mass (MuJoCo mount axes), m.
 pub fn box_half_m() -> [f64; 3] {
