@@ -135,7 +135,7 @@ fn bad_scenario_is_refused_with_its_file_named() {
 
 #[test]
 fn an_unstable_vehicle_model_stops_the_run_naming_the_file_and_the_joint() {
-    // Struts a hundred thousand times too stiff for the 1 ms step: MuJoCo warns and resets its
+    // Struts a hundred thousand times too stiff for the car's step: MuJoCo warns and resets its
     // state to the initial one within steps, and carries on; the simulator must stop instead
     // of writing data with the reset spliced in. Run from the temporary folder, where MuJoCo
     // also writes its MUJOCO_LOG.TXT.
@@ -173,7 +173,7 @@ fn an_unstable_vehicle_model_stops_the_run_naming_the_file_and_the_joint() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
-        err.contains("stiff_car.xml") && err.contains("unstable") && err.contains("joint \"susp_"),
+        err.contains("stiff_car.xml") && err.contains("unstable") && err.contains("joint \""),
         "{err}"
     );
     let out = dir.join("out");

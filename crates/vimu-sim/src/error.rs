@@ -13,7 +13,7 @@ pub enum SimError {
     #[error("simulation diverged at t = {t} s (non-finite state)")]
     Diverged { t: f64 },
     #[error(
-        "vehicle model {file}: MuJoCo found the simulation unstable {when} ({what}) and reset its state, so the run stops; a stiffer mount, contact or controller than the 1 ms step can integrate is the usual cause"
+        "vehicle model {file}: MuJoCo found the simulation unstable {when} ({what}) and reset its state, so the run stops; a stiffer mount, contact or controller than the model's timestep can integrate is the usual cause"
     )]
     Unstable {
         file: PathBuf,
