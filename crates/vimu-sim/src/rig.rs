@@ -93,7 +93,7 @@ fn mat(m: &[f64; 9]) -> Matrix3<f64> {
 impl Rig {
     pub fn new(rig: &RigModel) -> Result<Rig, SimError> {
         let model_file = rig.file;
-        let model = MjModel::from_xml_string(rig.xml).map_err(|e| SimError::Model {
+        let mut model = MjModel::from_xml_string(rig.xml).map_err(|e| SimError::Model {
             file: model_file.to_path_buf(),
             what: e.to_string(),
         })?;
@@ -124,7 +124,6 @@ impl Rig {
             );
         }
         let antenna = (site("antenna")?, sensor("antenna_vel")?);
-        let mut model = model;
         if let Some(hz) = rig.physics_hz {
             model.opt_mut().timestep = 1.0 / f64::from(hz);
         }
