@@ -49,12 +49,12 @@ fn mount_xml(out: &mut String, role: &str, spec: &SensorSpec) {
     if mount.model == MountModel::Linear {
         // The bracket moves beside MuJoCo (crate::mount); its mass stays on the vehicle, at
         // the mass centre it rests at.
-        let c = p + f * c * f * e;
+        let centre = p + f * c * f * e;
         let _ = writeln!(out, "      <site name=\"{site}\" {pose} size=\"0.02\"/>");
         let _ = writeln!(
             out,
             "      <geom type=\"box\" size=\"{} {} {}\" pos=\"{:.6} {:.6} {:.6}\" quat=\"{:.12} {:.12} {:.12} {:.12}\" mass=\"{}\"/>",
-            h[0], h[1], h[2], c.x, c.y, c.z, q.w, q.i, q.j, q.k, mount.mass_kg
+            h[0], h[1], h[2], centre.x, centre.y, centre.z, q.w, q.i, q.j, q.k, mount.mass_kg
         );
         return;
     }

@@ -19,6 +19,7 @@
 //! against the chassis's) is the part given up; the mass itself stays on the chassis.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use vimu_core::attitude::skew;
 
 use crate::scenario::MountSpec;
 use crate::scene::flip;
@@ -43,12 +44,12 @@ pub struct Joints {
 impl Joints {
     pub fn of(spec: &MountSpec) -> Joints {
         let m = spec.mass_kg;
-        let h = box_half_m();
         let e = flip() * Vector3::from(spec.com_offset_m);
+        let own = box_inertia(m);
         let inertia = [
-            m * (h[1] * h[1] + h[2] * h[2]) / 3.0 + m * (e.y * e.y + e.z * e.z),
-            m * (h[0] * h[0] + h[2] * h[2]) / 3.0 + m * (e.x * e.x + e.z * e.z),
-            m * (h[0] * h[0] + h[1] * h[1]) / 3.0 + m * (e.x * e.x + e.y * e.y),
+            own[0] + m * (e.y * e.y + e.z * e.z),
+            own[1] + m * (e.x * e.x + e.z * e.z),
+            own[2] + m * (e.x * e.x + e.y * e.y),
         ];
         let tau = std::f64::consts::TAU;
         let rot = spec.rot_freq_hz.unwrap_or(spec.freq_hz.map(|f| 1.3 * f));
@@ -69,19 +70,20 @@ impl Joints {
     }
 }
 
-fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+/// The box's principal inertias about its own centre, kg m².
+fn box_inertia(m: f64) -> [f64; 3] {
+    let h = box_half_m();
+    [
+        m * (h[1] * h[1] + h[2] * h[2]) / 3.0,
+        m * (h[0] * h[0] + h[2] * h[2]) / 3.0,
+        m * (h[0] * h[0] + h[1] * h[1]) / 3.0,
+    ]
 }
 
 /// The generalized mass matrix of the bracket's six joints at zero deflection.
 fn mass_matrix(spec: &MountSpec, com: &Vector3<f64>) -> SMatrix<f64, 6, 6> {
     let m = spec.mass_kg;
-    let h = box_half_m();
-    let own = Matrix3::from_diagonal(&Vector3::new(
-        m * (h[1] * h[1] + h[2] * h[2]) / 3.0,
-        m * (h[0] * h[0] + h[2] * h[2]) / 3.0,
-        m * (h[0] * h[0] + h[1] * h[1]) / 3.0,
-    ));
+    let own = Matrix3::from_diagonal(&Vector3::from(box_inertia(m)));
     let about_joints = own + m * (Matrix3::identity() * com.norm_squared() - com * com.transpose());
     let ex = skew(com) * m;
     let mut mm = SMatrix::<f64, 6, 6>::zeros();

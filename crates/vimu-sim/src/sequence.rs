@@ -316,15 +316,16 @@ pub fn simulate_sequence(
         )));
     }
     let (mut platform, route, model_file) = build_platform(sc, ctx)?;
+    // Before anything is written: a rate the physics cannot serve leaves no folder behind.
+    let plan = Plan::new(sc, duration, platform.physics_hz()).map_err(|what| SimError::Model {
+        file: model_file.clone(),
+        what,
+    })?;
     std::fs::create_dir_all(out).map_err(|source| SimError::File {
         path: out.to_path_buf(),
         source,
     })?;
     let mut w = Writers::create(sc, ctx, out, &mut *platform, &model_file)?;
-    let plan = Plan::new(sc, duration, platform.physics_hz()).map_err(|what| SimError::Model {
-        file: model_file.clone(),
-        what,
-    })?;
     let mut run = Run::new(&route);
     for i in 0..plan.total_steps {
         let mut rec: StepRecord = platform.step()?;
