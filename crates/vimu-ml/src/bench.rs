@@ -36,9 +36,10 @@ pub struct Args {
     sequences: usize,
     #[arg(long, default_value_t = 60.0)]
     seconds: f64,
-    /// DDIM step counts to time generation with, per width (empty: no generation).
-    #[arg(long, value_delimiter = ',', default_value = "20,50")]
-    ddim_steps: Vec<usize>,
+    /// DDIM step counts to time generation with, per width, comma-separated (empty: no
+    /// generation).
+    #[arg(long, default_value = "20,50", value_parser = ddim_steps)]
+    ddim_steps: DdimSteps,
     /// cpu, cuda or auto.
     #[arg(long, default_value = "auto")]
     device: String,
@@ -48,6 +49,22 @@ pub struct Args {
     /// Also write the figures as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
+}
+
+/// One value rather than clap's list, so that `--ddim-steps ""` can mean none.
+#[derive(Clone, Debug, PartialEq)]
+struct DdimSteps(Vec<usize>);
+
+fn ddim_steps(s: &str) -> Result<DdimSteps, String> {
+    s.split(',')
+        .map(str::trim)
+        .filter(|v| !v.is_empty())
+        .map(|v| match v.parse::<usize>() {
+            Ok(n) if n > 0 => Ok(n),
+            _ => Err(format!("{v:?} is not a positive step count")),
+        })
+        .collect::<Result<_, _>>()
+        .map(DdimSteps)
 }
 
 #[derive(Serialize)]
@@ -135,7 +152,7 @@ pub fn run(a: Args) -> Result<()> {
             });
         }
         let g = Generator::load(&run_dir, device, true)?;
-        for &steps in &a.ddim_steps {
+        for &steps in &a.ddim_steps.0 {
             let mut sc = cfg.sample.clone();
             sc.sampler = Sampler::Ddim;
             sc.steps = steps;
@@ -161,4 +178,19 @@ pub fn run(a: Args) -> Result<()> {
             .with_context(|| format!("writing {}", p.display()))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ddim_steps_parse_lists_and_none() {
+        assert_eq!(ddim_steps("20,50"), Ok(DdimSteps(vec![20, 50])));
+        assert_eq!(ddim_steps(" 8 "), Ok(DdimSteps(vec![8])));
+        assert_eq!(ddim_steps(""), Ok(DdimSteps(vec![])));
+        let e = ddim_steps("20,x").unwrap_err();
+        assert!(e.contains("\"x\""), "{e}");
+        assert!(ddim_steps("0").is_err());
+    }
 }
