@@ -40,7 +40,7 @@ use tch::{Device, Kind, Tensor};
 use crate::config::SlowConfig;
 use crate::data::PairedSequence;
 use crate::error::{ModelError, Result};
-use crate::optim::{AdamW, lr_at, save_vars, trainable};
+use crate::optim::{AdamW, FlatVars, lr_at, save_vars};
 
 pub const SLOW_META: &str = "slow.json";
 pub const SLOW_WEIGHTS: &str = "slow.safetensors";
@@ -482,8 +482,8 @@ impl SlowModel {
         let mut vs = nn::VarStore::new(Device::Cpu);
         let net = SlowNet::new(&vs.root(), f, cfg);
         crate::net::init_weights(&vs, cfg.seed ^ 0x510_0000);
-        let params = trainable(&vs);
-        let mut opt = AdamW::new(&params, 1e-4);
+        let flat = FlatVars::new(&vs)?;
+        let mut opt = AdamW::new(&flat, 1e-4);
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5107_5107);
         let bar = crate::progress_bar(
             progress,
@@ -499,11 +499,11 @@ impl SlowModel {
         for step in 0..cfg.steps {
             let (x, y) = set.batch(cfg, &mut rng);
             let loss = objective(&(net.forward(&x) - &y), k, cfg.lambda_integral);
-            AdamW::zero_grad(&params);
+            flat.zero_grad();
             loss.backward();
-            AdamW::clip_grad_norm(&params, 1.0);
+            flat.clip_grad_norm(1.0);
             opt.step(
-                &params,
+                &flat,
                 lr_at(
                     step as u64,
                     cfg.steps as u64,
@@ -550,7 +550,7 @@ impl SlowModel {
         let meta = SlowMeta {
             format: FORMAT.into(),
             config: cfg.clone(),
-            parameters: params.values().map(|t| t.numel() as i64).sum(),
+            parameters: flat.trainable_count(),
             best_step: if val_t.is_empty() { cfg.steps } else { best.0 },
             features: set.features,
             block: set.block,

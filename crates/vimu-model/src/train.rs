@@ -20,7 +20,7 @@ use crate::config::{Config, Geometry, Method, Prediction, ScheduleKind, Target};
 use crate::data::{self, Normalization, PairedSequence};
 use crate::error::{ModelError, Result};
 use crate::net::{UNet, parameter_count};
-use crate::optim::{self, AdamW};
+use crate::optim::{self, AdamW, FlatVars};
 use crate::schedule::{Schedule, profile_sigmas};
 use crate::slow::SlowModel;
 use crate::windows::WindowSet;
@@ -423,7 +423,7 @@ fn train_run(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
         });
     }
     let device = opts.device;
-    let (nets, params, opt) = build_nets(&cfg, &ck, opts)?;
+    let (nets, flat, opt) = build_nets(&cfg, &ck, opts)?;
     ck.parameters = parameter_count(&nets.vs);
     let ctx = loss_context(&cfg, &ck, device)?;
     let (ws, val) = window_sets(&cfg, &ck, data, device)?;
@@ -447,7 +447,7 @@ fn train_run(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Result<Trai
     let mut tr = Trainer {
         cfg: &cfg,
         nets,
-        params,
+        flat,
         opt,
         ctx,
         ws,
@@ -532,18 +532,23 @@ fn start_checkpoint(cfg: &Config, data: &TrainData, opts: &TrainOptions) -> Resu
 }
 
 /// The network, its EMA copy and the optimizer: fresh, resumed, or from an initial run.
-fn build_nets(
-    cfg: &Config,
-    ck: &Checkpoint,
-    opts: &TrainOptions,
-) -> Result<(Nets, std::collections::BTreeMap<String, Tensor>, AdamW)> {
+fn build_nets(cfg: &Config, ck: &Checkpoint, opts: &TrainOptions) -> Result<(Nets, Flats, AdamW)> {
     let (out, device) = (&opts.out, opts.device);
     let mut nets = Nets::new(cfg, device)?;
-    let params = optim::trainable(&nets.vs);
-    let mut opt = AdamW::new(&params, cfg.train.weight_decay);
     if opts.resume {
         checkpoint::load_vars(&mut nets.vs, &out.join(checkpoint::MODEL))?;
         checkpoint::load_vars(&mut nets.ema_vs, &out.join(checkpoint::EMA))?;
+    } else if let Some(init) = &opts.init {
+        checkpoint::load_vars(&mut nets.vs, &init.join(checkpoint::EMA))?;
+        nets.ema_vs.copy(&nets.vs)?;
+    }
+    let flat = Flats {
+        net: FlatVars::new(&nets.vs)?,
+        ema: FlatVars::new(&nets.ema_vs)?,
+    };
+    optim::check_ema_layout(&flat.ema, &flat.net)?;
+    let mut opt = AdamW::new(&flat.net, cfg.train.weight_decay);
+    if opts.resume {
         opt.load(&out.join(checkpoint::OPTIM))?;
         if opt.step as u64 != ck.state.step {
             return Err(ModelError::ckpt(
@@ -554,11 +559,14 @@ fn build_nets(
                 ),
             ));
         }
-    } else if let Some(init) = &opts.init {
-        checkpoint::load_vars(&mut nets.vs, &init.join(checkpoint::EMA))?;
-        nets.ema_vs.copy(&nets.vs)?;
     }
-    Ok((nets, params, opt))
+    Ok((nets, flat, opt))
+}
+
+/// The network's and the EMA's variables, each in one buffer.
+struct Flats {
+    net: FlatVars,
+    ema: FlatVars,
 }
 
 /// The tensors every batch's loss needs: ᾱ per step and axis, the normalization, the b₀
@@ -645,7 +653,7 @@ struct EpochSums {
 struct Trainer<'a> {
     cfg: &'a Config,
     nets: Nets,
-    params: std::collections::BTreeMap<String, Tensor>,
+    flat: Flats,
     opt: AdamW,
     ctx: LossCtx,
     ws: WindowSet,
@@ -665,7 +673,7 @@ impl Trainer<'_> {
         ck: &mut Checkpoint,
         bar: &indicatif::ProgressBar,
     ) -> Result<EpochSums> {
-        let (cfg, nets, params, ctx, ws) = (self.cfg, &self.nets, &self.params, &self.ctx, &self.ws);
+        let (cfg, nets, flat, ctx, ws) = (self.cfg, &self.nets, &self.flat, &self.ctx, &self.ws);
         let device = ws.cond.device();
         let (mut s_tot, mut s_simple, mut s_smooth, mut s_int, mut s_lf) = (0.0, 0.0, 0.0, 0.0, 0.0);
         let mut lr = 0.0;
@@ -676,9 +684,9 @@ impl Trainer<'_> {
             let c = ws.cond.index_select(0, &idx);
             let x = ws.target.index_select(0, &idx);
             let l = batch_loss(cfg, &nets.net, ctx, &c, &x, rng, physics, true);
-            AdamW::zero_grad(params);
+            flat.net.zero_grad();
             l.total.backward();
-            AdamW::clip_grad_norm(params, cfg.train.grad_clip);
+            flat.net.clip_grad_norm(cfg.train.grad_clip);
             lr = optim::lr_at(
                 ck.state.step,
                 total_steps,
@@ -686,8 +694,8 @@ impl Trainer<'_> {
                 cfg.train.warmup_steps as u64,
                 cfg.train.lr_min_frac,
             );
-            self.opt.step(params, lr);
-            optim::ema_update(&nets.ema_vs, &nets.vs, cfg.train.ema_decay, ck.state.step);
+            self.opt.step(&flat.net, lr);
+            optim::ema_update(&flat.ema, &flat.net, cfg.train.ema_decay, ck.state.step);
             ck.state.step += 1;
             let tot = l.total.double_value(&[]);
             if !tot.is_finite() {
