@@ -25,7 +25,8 @@ pub struct Args {
     /// Epochs per width; each is reported (the first includes warm-up).
     #[arg(long, default_value_t = 2)]
     epochs: usize,
-    /// Training windows per epoch.
+    /// Training windows per epoch (at most what the synthetic data hold: 474 with the default
+    /// two 60 s sequences, about 8 per second of data).
     #[arg(long, default_value_t = 640)]
     windows: usize,
     /// Windows per training step (default: the configuration's).
@@ -73,6 +74,7 @@ struct TrainRow {
     parameters: i64,
     batch: usize,
     epoch: usize,
+    windows: usize,
     windows_per_s: f64,
 }
 
@@ -138,9 +140,16 @@ pub fn run(a: Args) -> Result<()> {
         let mut opts = TrainOptions::new(&run_dir);
         opts.device = device;
         let s = train(&cfg, &data, &opts)?;
+        let per_epoch = s.windows / a.epochs;
+        if per_epoch < a.windows {
+            eprintln!(
+                "note: the synthetic data hold {per_epoch} training windows, fewer than --windows {}: raise --seconds or --sequences",
+                a.windows
+            );
+        }
         for h in &s.checkpoint.state.history {
             println!(
-                "train C = {c} ({} parameters, batch {}), epoch {}: {:.1} windows/s",
+                "train C = {c} ({} parameters, batch {}), epoch {}: {per_epoch} windows, {:.1} windows/s",
                 s.checkpoint.parameters, cfg.train.batch, h.epoch, h.windows_per_s
             );
             report.train.push(TrainRow {
@@ -148,6 +157,7 @@ pub fn run(a: Args) -> Result<()> {
                 parameters: s.checkpoint.parameters,
                 batch: cfg.train.batch,
                 epoch: h.epoch,
+                windows: per_epoch,
                 windows_per_s: h.windows_per_s,
             });
         }
