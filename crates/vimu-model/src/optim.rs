@@ -94,38 +94,22 @@ impl FlatVars {
         }
         let data = Tensor::zeros([total], (kind, device));
         let grad = Tensor::zeros([n_train], (kind, device));
-        tch::no_grad(|| -> Result<()> {
-            for (name, off, shape) in &layout {
-                let mut t = vars[name].shallow_clone();
-                let n = shape.iter().product::<i64>();
-                let slot = data.narrow(0, *off, n).view(shape.as_slice());
-                slot.shallow_clone().f_copy_(&t)?;
-                t.set_data(&slot);
-            }
-            Ok(())
-        })?;
+        for (name, off, shape) in &layout {
+            move_into(&data, *off, shape, &mut vars[name].shallow_clone())?;
+        }
         // Backward adds into a gradient in place once the gradient exists; a zero-weighted
         // sum makes it exist for every trainable variable, and each is then moved into `grad`.
         let trainable: Vec<&(String, i64, Vec<i64>)> =
             layout.iter().filter(|(_, off, _)| *off < n_train).collect();
-        if !trainable.is_empty() {
-            let touch = trainable
-                .iter()
-                .map(|(name, _, _)| vars[name].sum(Kind::Float) * 0.0)
-                .reduce(|a, b| a + b);
-            if let Some(touch) = touch {
-                touch.backward();
+        let touch = trainable
+            .iter()
+            .map(|(name, _, _)| vars[name].sum(kind) * 0.0)
+            .reduce(|a, b| a + b);
+        if let Some(touch) = touch {
+            touch.backward();
+            for (name, off, shape) in &trainable {
+                move_into(&grad, *off, shape, &mut vars[name].grad())?;
             }
-            tch::no_grad(|| -> Result<()> {
-                for (name, off, shape) in &trainable {
-                    let mut g = vars[name].grad();
-                    let n = shape.iter().product::<i64>();
-                    let slot = grad.narrow(0, *off, n).view(shape.as_slice());
-                    slot.shallow_clone().f_copy_(&g)?;
-                    g.set_data(&slot);
-                }
-                Ok(())
-            })?;
         }
         Ok(FlatVars {
             data,
@@ -174,6 +158,14 @@ impl FlatVars {
             && self.ints.len() == other.ints.len()
             && self.ints.iter().zip(&other.ints).all(|(a, b)| a.0 == b.0)
     }
+}
+
+/// Copies `t` into `buf[off..]` and makes that slice its storage.
+fn move_into(buf: &Tensor, off: i64, shape: &[i64], t: &mut Tensor) -> Result<()> {
+    let slot = buf.narrow(0, off, shape.iter().product()).view(shape);
+    tch::no_grad(|| slot.shallow_clone().f_copy_(t))?;
+    t.set_data(&slot);
+    Ok(())
 }
 
 #[derive(Debug)]
