@@ -92,33 +92,37 @@ impl FlatVars {
                 }
             }
         }
-        let data = Tensor::zeros([total], (kind, device));
-        let grad = Tensor::zeros([n_train], (kind, device));
-        for (name, off, shape) in &layout {
-            move_into(&data, *off, shape, &mut vars[name].shallow_clone())?;
+        let flat = FlatVars {
+            data: Tensor::zeros([total], (kind, device)),
+            grad: Tensor::zeros([n_train], (kind, device)),
+            n_decay,
+            n_train,
+            layout,
+            ints,
+        };
+        for (name, off, shape) in &flat.layout {
+            move_into(&flat.data, *off, shape, &mut vars[name].shallow_clone())?;
         }
         // Backward adds into a gradient in place once the gradient exists; a zero-weighted
         // sum makes it exist for every trainable variable, and each is then moved into `grad`.
-        let trainable: Vec<&(String, i64, Vec<i64>)> =
-            layout.iter().filter(|(_, off, _)| *off < n_train).collect();
-        let touch = trainable
+        let touch = flat
+            .trainable_layout()
             .iter()
             .map(|(name, _, _)| vars[name].sum(kind) * 0.0)
             .reduce(|a, b| a + b);
         if let Some(touch) = touch {
             touch.backward();
-            for (name, off, shape) in &trainable {
-                move_into(&grad, *off, shape, &mut vars[name].grad())?;
+            for (name, off, shape) in flat.trainable_layout() {
+                move_into(&flat.grad, *off, shape, &mut vars[name].grad())?;
             }
         }
-        Ok(FlatVars {
-            data,
-            grad,
-            n_decay,
-            n_train,
-            layout,
-            ints,
-        })
+        Ok(flat)
+    }
+
+    /// The (name, offset, shape) of the trainable variables: the layout's first entries.
+    fn trainable_layout(&self) -> &[(String, i64, Vec<i64>)] {
+        let k = self.layout.partition_point(|(_, off, _)| *off < self.n_train);
+        &self.layout[..k]
     }
 
     /// Number of trainable weights.
@@ -160,9 +164,14 @@ impl FlatVars {
     }
 }
 
+/// `buf[off..]` seen as a tensor of `shape`.
+fn slice_of(buf: &Tensor, off: i64, shape: &[i64]) -> Tensor {
+    buf.narrow(0, off, shape.iter().product()).view(shape)
+}
+
 /// Copies `t` into `buf[off..]` and makes that slice its storage.
 fn move_into(buf: &Tensor, off: i64, shape: &[i64], t: &mut Tensor) -> Result<()> {
-    let slot = buf.narrow(0, off, shape.iter().product()).view(shape);
+    let slot = slice_of(buf, off, shape);
     tch::no_grad(|| slot.shallow_clone().f_copy_(t))?;
     t.set_data(&slot);
     Ok(())
@@ -192,12 +201,7 @@ impl AdamW {
             step: 0,
             m: z(),
             v: z(),
-            layout: vars
-                .layout
-                .iter()
-                .filter(|(_, off, _)| *off < vars.n_train)
-                .cloned()
-                .collect(),
+            layout: vars.trainable_layout().to_vec(),
         }
     }
 
@@ -229,11 +233,7 @@ impl AdamW {
         let mut out = Vec::with_capacity(2 * self.layout.len());
         for (prefix, buf) in [("m", &self.m), ("v", &self.v)] {
             for (name, off, shape) in &self.layout {
-                let n = shape.iter().product::<i64>();
-                out.push((
-                    format!("{prefix}.{name}"),
-                    buf.narrow(0, *off, n).view(shape.as_slice()),
-                ));
+                out.push((format!("{prefix}.{name}"), slice_of(buf, *off, shape)));
             }
         }
         out
