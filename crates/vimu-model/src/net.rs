@@ -118,14 +118,58 @@ impl ConvBlock {
         }
     }
 
+    /// `emb`: this block's projection of the step embedding, (B, cout).
     fn forward(&self, x: &Tensor, emb: Option<&Tensor>, train: bool) -> Tensor {
         let mut h = self.conv.forward(x);
-        if let (Some(lin), Some(e)) = (&self.emb, emb) {
+        if let Some(e) = emb {
             // Not `+=`: that is an in-place add_ on a tensor autograd still needs.
-            h = &h + lin.forward(e).unsqueeze(-1);
+            h = &h + e.unsqueeze(-1);
         }
-        self.bn.forward_t(&h, train).relu()
+        // In place: batch norm's backward reads its input and statistics, not its output.
+        self.bn.forward_t(&h, train).relu_()
     }
+}
+
+/// The step embedding projected to every block's width by one matrix product: the blocks'
+/// own `emb` layers (their checkpoint names) concatenated, the product split back into one
+/// view per block. Five small products and their backward passes become one each.
+fn project_steps(blocks: [&ConvBlock; 5], emb: &Tensor) -> Vec<Tensor> {
+    let lins: Vec<&nn::Linear> = blocks.iter().filter_map(|b| b.emb.as_ref()).collect();
+    let ws: Vec<&Tensor> = lins.iter().map(|l| &l.ws).collect();
+    let bs: Vec<&Tensor> = lins.iter().filter_map(|l| l.bs.as_ref()).collect();
+    let widths: Vec<i64> = ws.iter().map(|w| w.size()[0]).collect();
+    Tensor::cat(&bs, 0)
+        .addmm(emb, &Tensor::cat(&ws, 0).tr())
+        .split_with_sizes(widths.as_slice(), 1)
+}
+
+/// The matrix of linear interpolation from `n` to `len` samples, (n, len), as libtorch's
+/// `upsample_linear1d` without corner alignment computes it (single precision, the source
+/// coordinate clamped at 0): upsampling is then one matrix product forward and one backward,
+/// where the interpolation kernel's own backward pass cost more than the products.
+fn interpolation_matrix(n: i64, len: i64) -> Vec<f32> {
+    let (n_us, len_us) = (n as usize, len as usize);
+    let mut m = vec![0f32; n_us * len_us];
+    let scale = n as f32 / len as f32;
+    for i in 0..len_us {
+        let src = (scale * (i as f32 + 0.5) - 0.5).max(0.0);
+        let i0 = (src as usize).min(n_us - 1);
+        let i1 = (i0 + 1).min(n_us - 1);
+        let l1 = src - i0 as f32;
+        m[i0 * len_us + i] += 1.0 - l1;
+        m[i1 * len_us + i] += l1;
+    }
+    m
+}
+
+/// Constants of a forward pass that depend only on the window length: the bottleneck's
+/// positions and the upsampling matrix, made once per length and device.
+#[derive(Debug)]
+struct LengthConstants {
+    len: i64,
+    device: tch::Device,
+    positions: Tensor,
+    upsample: Tensor,
 }
 
 #[derive(Debug)]
@@ -161,14 +205,29 @@ impl TransformerBlock {
             .forward(&self.ln1.forward(x))
             .view([b, n, 3, self.heads, hd])
             .permute([2, 0, 3, 1, 4]);
-        let (q, k, v) = (qkv.get(0), qkv.get(1), qkv.get(2));
-        let att = (q.matmul(&k.transpose(-2, -1)) / (hd as f64).sqrt()).softmax(-1, Kind::Float);
-        let y = att.matmul(&v).permute([0, 2, 1, 3]).reshape([b, n, d]);
+        let y = attention(&qkv.get(0), &qkv.get(1), &qkv.get(2), hd <= 8).reshape([b, n, d]);
         let x = x + self.out.forward(&y);
         let f = self
             .ff2
             .forward(&self.ff1.forward(&self.ln2.forward(&x)).gelu("none"));
         x + f
+    }
+}
+
+/// Scaled dot-product attention of (B, heads, N, hd) queries, keys and values, as (B, N,
+/// heads, hd). `transposed` computes the same product as Vᵀ·softmax(K·Qᵀ) over the keys'
+/// axis: with heads 8 wide that runs the value product with N output columns instead of 8
+/// and the softmax across contiguous rows: the attention's forward and backward took 11-17 %
+/// less time on 2 CPU threads; from 16 wide the direct form was as fast or faster
+/// (docs/benchmarks.md, "Fewer kernels").
+fn attention(q: &Tensor, k: &Tensor, v: &Tensor, transposed: bool) -> Tensor {
+    let scale = (q.size()[3] as f64).sqrt();
+    if transposed {
+        let att_t = (k.matmul(&q.transpose(-2, -1)) / scale).softmax(-2, Kind::Float);
+        v.transpose(-2, -1).matmul(&att_t).permute([0, 3, 1, 2])
+    } else {
+        let att = (q.matmul(&k.transpose(-2, -1)) / scale).softmax(-1, Kind::Float);
+        att.matmul(v).permute([0, 2, 1, 3])
     }
 }
 
@@ -187,6 +246,7 @@ pub struct UNet {
     dec2: ConvBlock,
     dec3: nn::Conv1D,
     inskip: nn::Conv1D,
+    constants: std::sync::Mutex<Option<LengthConstants>>,
 }
 
 impl UNet {
@@ -219,7 +279,27 @@ impl UNet {
                     ..conv_cfg()
                 },
             ),
+            constants: std::sync::Mutex::new(None),
         }
+    }
+
+    /// The positions of `n` bottleneck tokens and the upsampling matrix for windows of `len`
+    /// samples (shallow copies of the cached tensors).
+    fn constants(&self, len: i64, n: i64, device: tch::Device) -> (Tensor, Tensor) {
+        let mut cached = self.constants.lock().unwrap_or_else(|e| e.into_inner());
+        let fresh = |c: &&LengthConstants| c.len == len && c.device == device && c.positions.size()[0] == n;
+        if cached.as_ref().filter(fresh).is_none() {
+            *cached = Some(LengthConstants {
+                len,
+                device,
+                positions: sinusoidal(&Tensor::arange(n, (Kind::Float, device)), 2 * self.c),
+                upsample: Tensor::from_slice(&interpolation_matrix(n, len))
+                    .view([n, len])
+                    .to_device(device),
+            });
+        }
+        let c = cached.as_ref().expect("filled above");
+        (c.positions.shallow_clone(), c.upsample.shallow_clone())
     }
 
     /// x_t, c: (B, 6, L) normalized; t: (B) int64 step indices. Returns (B, 6, L).
@@ -228,24 +308,24 @@ impl UNet {
         let emb = self
             .emb2
             .forward(&self.emb1.forward(&sinusoidal(t, self.c)).gelu("none"));
+        let p = project_steps([&self.enc1, &self.enc2, &self.enc3, &self.dec1, &self.dec2], &emb);
         let input = Tensor::cat(&[x_t, cond], 1);
-        let h1 = self.enc1.forward(&input, Some(&emb), train);
-        let h2 = self.enc2.forward(&h1, Some(&emb), train);
-        let h3 = self.enc3.forward(&h2, Some(&emb), train);
+        let h1 = self.enc1.forward(&input, Some(&p[0]), train);
+        let h2 = self.enc2.forward(&h1, Some(&p[1]), train);
+        let h3 = self.enc3.forward(&h2, Some(&p[2]), train);
         // (B, 2C, N) → (B, N, 2C) tokens with sinusoidal positions.
         let mut z = h3.transpose(1, 2);
-        let n = z.size()[1];
-        let pos = sinusoidal(&Tensor::arange(n, (Kind::Float, z.device())), 2 * self.c);
+        let (positions, upsample) = self.constants(len, z.size()[1], z.device());
         // Not `+=`: z is a view of enc3's ReLU output, which autograd still needs.
-        z = &z + pos.unsqueeze(0);
+        z = &z + positions.unsqueeze(0);
         for b in &self.blocks {
             z = b.forward(&z);
         }
-        let z = z.transpose(1, 2).upsample_linear1d([len], false, None::<f64>);
+        let z = z.transpose(1, 2).matmul(&upsample);
         let f = self.fuse.forward(&Tensor::cat(&[h1, z], 1));
         let d = self
             .dec2
-            .forward(&self.dec1.forward(&f, Some(&emb), train), Some(&emb), train);
+            .forward(&self.dec1.forward(&f, Some(&p[3]), train), Some(&p[4]), train);
         self.dec3.forward(&d) + self.inskip.forward(&input)
     }
 }
@@ -357,6 +437,71 @@ mod tests {
         let mx = w.abs().max().double_value(&[]);
         assert!(mx <= bound && mx > 0.95 * bound, "{mx} vs {bound}");
         assert_eq!(va["enc2.bn.weight"].min().double_value(&[]), 1.0);
+    }
+
+    #[test]
+    fn the_upsampling_product_is_libtorchs_linear_interpolation() {
+        // Odd and even lengths, one token, and no change of length.
+        for (n, len) in [(50i64, 200i64), (13, 50), (25, 99), (1, 4), (7, 7)] {
+            let z = (Tensor::arange(2 * 3 * n, (Kind::Float, Device::Cpu)) * 0.71)
+                .sin()
+                .view([2, 3, n]);
+            let m = Tensor::from_slice(&interpolation_matrix(n, len)).view([n, len]);
+            let want = z.upsample_linear1d([len], false, None::<f64>);
+            let err = (z.matmul(&m) - want).abs().max().double_value(&[]);
+            assert!(err < 1e-6, "{n} -> {len}: {err}");
+        }
+    }
+
+    #[test]
+    fn one_product_gives_every_blocks_step_projection() {
+        let vs = nn::VarStore::new(Device::Cpu);
+        let cfg = NetConfig {
+            predicts: Default::default(),
+            channels: 8,
+            heads: 2,
+            depth: 1,
+            kernel: 3,
+        };
+        let net = UNet::new(&vs.root(), &cfg);
+        init_weights(&vs, 2);
+        let emb = (Tensor::arange(3 * 16, (Kind::Float, Device::Cpu)) * 0.37)
+            .cos()
+            .view([3, 16]);
+        let blocks = [&net.enc1, &net.enc2, &net.enc3, &net.dec1, &net.dec2];
+        let p = project_steps(blocks, &emb);
+        assert_eq!(p.len(), 5);
+        for (b, got) in blocks.iter().zip(&p) {
+            let want = b
+                .emb
+                .as_ref()
+                .map(|l| l.forward(&emb))
+                .expect("a step projection");
+            assert_eq!(got.size(), want.size());
+            let err = (got - want).abs().max().double_value(&[]);
+            assert!(err < 1e-6, "{err}");
+        }
+    }
+
+    #[test]
+    fn both_attention_layouts_compute_the_same_product() {
+        for hd in [8i64, 16] {
+            let qkv = (Tensor::arange(3 * 2 * 3 * 7 * hd, (Kind::Float, Device::Cpu)) * 0.13)
+                .sin()
+                .view([3, 2, 3, 7, hd]);
+            let (q, k, v) = (qkv.get(0), qkv.get(1), qkv.get(2));
+            let a = attention(&q, &k, &v, false);
+            let b = attention(&q, &k, &v, true);
+            assert_eq!(a.size(), vec![2, 7, 3, hd]);
+            let err = (&a - &b).abs().max().double_value(&[]);
+            assert!(err < 1e-6, "{hd}: {err}");
+            // Against the definition, one query of one head: Σ_j softmax_j(q·k_j/√hd) v_j.
+            let (q0, k0, v0) = (q.get(1).get(2).get(4), k.get(1).get(2), v.get(1).get(2));
+            let w = (k0.matmul(&q0) / (hd as f64).sqrt()).softmax(0, Kind::Float);
+            let want = w.unsqueeze(0).matmul(&v0).squeeze();
+            let err = (a.get(1).get(4).get(2) - want).abs().max().double_value(&[]);
+            assert!(err < 1e-6, "{hd}: {err}");
+        }
     }
 
     #[test]

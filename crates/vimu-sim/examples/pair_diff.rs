@@ -103,6 +103,11 @@ fn main() {
     let mut args: Vec<String> = std::env::args().collect();
     let mujoco_mounts = args.iter().any(|a| a == "mujoco-mounts");
     args.retain(|a| a != "mujoco-mounts");
+    let hz: Option<u32> = args
+        .iter()
+        .find_map(|a| a.strip_prefix("hz=").map(|v| v.parse().expect("hz=N")));
+    let no_engine = args.iter().any(|a| a == "noengine");
+    args.retain(|a| !a.starts_with("hz=") && a != "noengine");
     let scale: f64 = args
         .get(1)
         .map(|s| s.parse().expect("SCALE is a number"))
@@ -121,6 +126,13 @@ fn main() {
                 m.model = vimu_sim::scenario::MountModel::Mujoco;
             }
         }
+    }
+    if let Some(hz) = hz {
+        job.scenario.physics_hz = Some(hz);
+    }
+    if no_engine {
+        job.scenario.engine.force_n = 0.0;
+        job.scenario.engine.torque_nm = 0.0;
     }
     let job = &*job;
     let (out, temp) = match args.get(2) {
