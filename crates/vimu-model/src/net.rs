@@ -217,9 +217,9 @@ impl TransformerBlock {
 /// Scaled dot-product attention of (B, heads, N, hd) queries, keys and values, as (B, N,
 /// heads, hd). `transposed` computes the same product as Vᵀ·softmax(K·Qᵀ) over the keys'
 /// axis: with heads 8 wide that runs the value product with N output columns instead of 8
-/// and the softmax across contiguous rows: the attention's forward and backward took 11-17 %
-/// less time on 2 CPU threads; from 16 wide the direct form was as fast or faster
-/// (docs/benchmarks.md, "Fewer kernels").
+/// and the softmax across contiguous rows: the attention's forward and backward took 2-21 %
+/// less time on 2 CPU threads (medians and minima of two runs); from 16 wide the direct form
+/// was as fast or faster (docs/benchmarks.md, "Fewer kernels").
 fn attention(q: &Tensor, k: &Tensor, v: &Tensor, transposed: bool) -> Tensor {
     let scale = (q.size()[3] as f64).sqrt();
     if transposed {
