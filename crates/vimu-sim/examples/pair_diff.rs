@@ -8,7 +8,9 @@
 //! `... -- SCALE physics [rigid] [nocontact] [noconstraint]` times MuJoCo and control alone.
 //! `mujoco-mounts` anywhere after SCALE integrates the brackets inside MuJoCo (`model =
 //! "mujoco"`) instead of beside it and steps the car at 1 kHz (`physics_hz = 1000`): the
-//! simulator as it was before the linear mounts.
+//! simulator as it was before the linear mounts. `hz=N` steps the car at N Hz instead of the
+//! model's rate, `noengine` takes the engine's shaking force and roll torque away (the rate
+//! study of docs/simulator.md, "Physics rate").
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
