@@ -93,11 +93,11 @@ pub fn sinusoidal(t: &Tensor, dim: i64) -> Tensor {
 struct ConvBlock {
     conv: nn::Conv1D,
     bn: nn::BatchNorm,
-    emb: Option<nn::Linear>,
+    emb: nn::Linear,
 }
 
 impl ConvBlock {
-    fn new(p: nn::Path, cin: i64, cout: i64, k: i64, stride: i64, emb_dim: Option<i64>) -> Self {
+    fn new(p: nn::Path, cin: i64, cout: i64, k: i64, stride: i64, emb_dim: i64) -> Self {
         let cfg = nn::ConvConfig {
             stride,
             padding: k / 2,
@@ -114,17 +114,14 @@ impl ConvBlock {
                     ..Default::default()
                 },
             ),
-            emb: emb_dim.map(|d| nn::linear(&p / "emb", d, cout, lin_cfg())),
+            emb: nn::linear(&p / "emb", emb_dim, cout, lin_cfg()),
         }
     }
 
     /// `emb`: this block's projection of the step embedding, (B, cout).
-    fn forward(&self, x: &Tensor, emb: Option<&Tensor>, train: bool) -> Tensor {
-        let mut h = self.conv.forward(x);
-        if let Some(e) = emb {
-            // Not `+=`: that is an in-place add_ on a tensor autograd still needs.
-            h = &h + e.unsqueeze(-1);
-        }
+    fn forward(&self, x: &Tensor, emb: &Tensor, train: bool) -> Tensor {
+        // Not `+=`: that is an in-place add_ on a tensor autograd still needs.
+        let h = self.conv.forward(x) + emb.unsqueeze(-1);
         // In place: batch norm's backward reads its input and statistics, not its output.
         self.bn.forward_t(&h, train).relu_()
     }
@@ -134,9 +131,9 @@ impl ConvBlock {
 /// own `emb` layers (their checkpoint names) concatenated, the product split back into one
 /// view per block. Five small products and their backward passes become one each.
 fn project_steps(blocks: [&ConvBlock; 5], emb: &Tensor) -> Vec<Tensor> {
-    let lins: Vec<&nn::Linear> = blocks.iter().filter_map(|b| b.emb.as_ref()).collect();
-    let ws: Vec<&Tensor> = lins.iter().map(|l| &l.ws).collect();
-    let bs: Vec<&Tensor> = lins.iter().filter_map(|l| l.bs.as_ref()).collect();
+    let ws: Vec<&Tensor> = blocks.iter().map(|b| &b.emb.ws).collect();
+    // lin_cfg() gives every projection a bias.
+    let bs: Vec<&Tensor> = blocks.iter().filter_map(|b| b.emb.bs.as_ref()).collect();
     let widths: Vec<i64> = ws.iter().map(|w| w.size()[0]).collect();
     Tensor::cat(&bs, 0)
         .addmm(emb, &Tensor::cat(&ws, 0).tr())
@@ -261,13 +258,13 @@ impl UNet {
             c,
             emb1: nn::linear(p / "emb1", c, e, lin_cfg()),
             emb2: nn::linear(p / "emb2", e, e, lin_cfg()),
-            enc1: ConvBlock::new(p / "enc1", 12, c, k, 1, Some(e)),
-            enc2: ConvBlock::new(p / "enc2", c, 2 * c, k, 2, Some(e)),
-            enc3: ConvBlock::new(p / "enc3", 2 * c, 2 * c, k, 2, Some(e)),
+            enc1: ConvBlock::new(p / "enc1", 12, c, k, 1, e),
+            enc2: ConvBlock::new(p / "enc2", c, 2 * c, k, 2, e),
+            enc3: ConvBlock::new(p / "enc3", 2 * c, 2 * c, k, 2, e),
             blocks,
             fuse: nn::conv1d(p / "fuse", 3 * c, 2 * c, 1, conv_cfg()),
-            dec1: ConvBlock::new(p / "dec1", 2 * c, 2 * c, k, 1, Some(e)),
-            dec2: ConvBlock::new(p / "dec2", 2 * c, c, k, 1, Some(e)),
+            dec1: ConvBlock::new(p / "dec1", 2 * c, 2 * c, k, 1, e),
+            dec2: ConvBlock::new(p / "dec2", 2 * c, c, k, 1, e),
             inskip: nn::conv1d(p / "inskip", 12, 6, 1, conv_cfg()),
             dec3: nn::conv1d(
                 p / "dec3",
@@ -310,9 +307,9 @@ impl UNet {
             .forward(&self.emb1.forward(&sinusoidal(t, self.c)).gelu("none"));
         let p = project_steps([&self.enc1, &self.enc2, &self.enc3, &self.dec1, &self.dec2], &emb);
         let input = Tensor::cat(&[x_t, cond], 1);
-        let h1 = self.enc1.forward(&input, Some(&p[0]), train);
-        let h2 = self.enc2.forward(&h1, Some(&p[1]), train);
-        let h3 = self.enc3.forward(&h2, Some(&p[2]), train);
+        let h1 = self.enc1.forward(&input, &p[0], train);
+        let h2 = self.enc2.forward(&h1, &p[1], train);
+        let h3 = self.enc3.forward(&h2, &p[2], train);
         // (B, 2C, N) → (B, N, 2C) tokens with sinusoidal positions.
         let mut z = h3.transpose(1, 2);
         let (positions, upsample) = self.constants(len, z.size()[1], z.device());
@@ -325,7 +322,7 @@ impl UNet {
         let f = self.fuse.forward(&Tensor::cat(&[h1, z], 1));
         let d = self
             .dec2
-            .forward(&self.dec1.forward(&f, Some(&p[3]), train), Some(&p[4]), train);
+            .forward(&self.dec1.forward(&f, &p[3], train), &p[4], train);
         self.dec3.forward(&d) + self.inskip.forward(&input)
     }
 }
@@ -472,11 +469,7 @@ mod tests {
         let p = project_steps(blocks, &emb);
         assert_eq!(p.len(), 5);
         for (b, got) in blocks.iter().zip(&p) {
-            let want = b
-                .emb
-                .as_ref()
-                .map(|l| l.forward(&emb))
-                .expect("a step projection");
+            let want = b.emb.forward(&emb);
             assert_eq!(got.size(), want.size());
             let err = (got - want).abs().max().double_value(&[]);
             assert!(err < 1e-6, "{err}");
