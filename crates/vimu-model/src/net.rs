@@ -337,18 +337,24 @@ mod tests {
     use super::*;
     use tch::Device;
 
-    #[test]
-    fn shapes_round_trip_for_odd_and_even_lengths() {
+    /// C = 8, 2 heads, kernel 3, initialized from `seed`.
+    fn small_net(depth: i64, seed: u64) -> (nn::VarStore, UNet) {
         let vs = nn::VarStore::new(Device::Cpu);
         let cfg = NetConfig {
             predicts: Default::default(),
             channels: 8,
             heads: 2,
-            depth: 2,
+            depth,
             kernel: 3,
         };
         let net = UNet::new(&vs.root(), &cfg);
-        init_weights(&vs, 0);
+        init_weights(&vs, seed);
+        (vs, net)
+    }
+
+    #[test]
+    fn shapes_round_trip_for_odd_and_even_lengths() {
+        let (vs, net) = small_net(2, 0);
         for len in [32i64, 50, 37] {
             let x = (Tensor::arange(3 * 6 * len, (Kind::Float, Device::Cpu)) * 0.37)
                 .sin()
@@ -390,16 +396,7 @@ mod tests {
     #[test]
     fn every_block_with_a_step_projection_uses_it() {
         // dec1/dec2 once ignored the step embedding, leaving their projections untrained.
-        let vs = nn::VarStore::new(Device::Cpu);
-        let cfg = NetConfig {
-            predicts: Default::default(),
-            channels: 8,
-            heads: 2,
-            depth: 1,
-            kernel: 3,
-        };
-        let net = UNet::new(&vs.root(), &cfg);
-        init_weights(&vs, 1);
+        let (vs, net) = small_net(1, 1);
         let x = (Tensor::arange(2 * 6 * 16, (Kind::Float, Device::Cpu)) * 0.37)
             .sin()
             .view([2, 6, 16]);
@@ -452,16 +449,7 @@ mod tests {
 
     #[test]
     fn one_product_gives_every_blocks_step_projection() {
-        let vs = nn::VarStore::new(Device::Cpu);
-        let cfg = NetConfig {
-            predicts: Default::default(),
-            channels: 8,
-            heads: 2,
-            depth: 1,
-            kernel: 3,
-        };
-        let net = UNet::new(&vs.root(), &cfg);
-        init_weights(&vs, 2);
+        let (_vs, net) = small_net(1, 2);
         let emb = (Tensor::arange(3 * 16, (Kind::Float, Device::Cpu)) * 0.37)
             .cos()
             .view([3, 16]);
