@@ -9,8 +9,9 @@
 //! `mujoco-mounts` anywhere after SCALE integrates the brackets inside MuJoCo (`model =
 //! "mujoco"`) instead of beside it and steps the car at 1 kHz (`physics_hz = 1000`): the
 //! simulator as it was before the linear mounts. `hz=N` steps the car at N Hz instead of the
-//! model's rate, `noengine` takes the engine's shaking force and roll torque away (the rate
-//! study of docs/simulator.md, "Physics rate").
+//! model's rate, `integrator=NAME` (euler, euler-explicit, implicitfast, rk4) steps it with
+//! that MuJoCo integrator, `noengine` takes the engine's shaking force and roll torque away
+//! (the rate study of docs/simulator.md, "Physics rate").
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -84,6 +85,7 @@ fn physics_only(sc: &vimu_sim::Scenario, root: &Path, seconds: f64, variants: &[
     let route = vimu_sim::route::Route::new(&sc.route, h);
     let model = vimu_sim::rig::RigModel {
         physics_hz: sc.physics_hz,
+        integrator: sc.integrator,
         ..vimu_sim::rig::RigModel::new(&xml, &file, [&lowcost, &reference])
     };
     let mut car = vimu_sim::car::Car::new(&model, route, sc.road_class, sc.engine, h, [1, 2, 3, 4]).unwrap();
@@ -108,8 +110,18 @@ fn main() {
     let hz: Option<u32> = args
         .iter()
         .find_map(|a| a.strip_prefix("hz=").map(|v| v.parse().expect("hz=N")));
+    let integrator = args.iter().find_map(|a| a.strip_prefix("integrator=")).map(|v| {
+        use vimu_sim::scenario::Integrator::*;
+        match v {
+            "euler" => Euler,
+            "euler-explicit" => EulerExplicit,
+            "implicitfast" => Implicitfast,
+            "rk4" => Rk4,
+            other => panic!("integrator={other}: one of euler, euler-explicit, implicitfast, rk4"),
+        }
+    });
     let no_engine = args.iter().any(|a| a == "noengine");
-    args.retain(|a| !a.starts_with("hz=") && a != "noengine");
+    args.retain(|a| !a.starts_with("hz=") && !a.starts_with("integrator=") && a != "noengine");
     let scale: f64 = args
         .get(1)
         .map(|s| s.parse().expect("SCALE is a number"))
@@ -131,6 +143,9 @@ fn main() {
     }
     if let Some(hz) = hz {
         job.scenario.physics_hz = Some(hz);
+    }
+    if integrator.is_some() {
+        job.scenario.integrator = integrator;
     }
     if no_engine {
         job.scenario.engine.force_n = 0.0;

@@ -6,7 +6,7 @@ use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use crate::SimError;
 use crate::mjcf::{flip, imu_site};
 use crate::mount::LinearMount;
-use crate::scenario::{MountModel, MountSpec, SensorSpec};
+use crate::scenario::{Integrator, MountModel, MountSpec, SensorSpec};
 
 /// Pose and rate of one IMU site, in vimu frames: NED curvilinear offsets from the origin,
 /// attitude sensor-axes (FRD) to NED, body rate relative to NED in sensor axes.
@@ -53,6 +53,8 @@ pub struct RigModel<'a> {
     pub mounts: [Option<MountSpec>; 2],
     /// Steps per second in place of the model's timestep.
     pub physics_hz: Option<u32>,
+    /// Integrator in place of the model's.
+    pub integrator: Option<Integrator>,
 }
 
 impl<'a> RigModel<'a> {
@@ -63,6 +65,7 @@ impl<'a> RigModel<'a> {
             file,
             mounts: sensors.map(|s| s.mount.filter(|m| m.model == MountModel::Linear)),
             physics_hz: None,
+            integrator: None,
         }
     }
 }
@@ -84,6 +87,21 @@ pub(crate) struct Rig {
     antenna: (usize, usize),
     brackets: [Option<Bracket>; 2],
     model_file: std::path::PathBuf,
+}
+
+/// MuJoCo's integrator and, with it, whether the Euler step takes joint damping implicitly.
+fn set_integrator(opt: &mut MjOption, i: Integrator) {
+    let eulerdamp = MjtDisableBit::mjDSBL_EULERDAMP as i32;
+    opt.disableflags &= !eulerdamp;
+    opt.integrator = match i {
+        Integrator::Euler => MjtIntegrator::mjINT_EULER,
+        Integrator::EulerExplicit => {
+            opt.disableflags |= eulerdamp;
+            MjtIntegrator::mjINT_EULER
+        }
+        Integrator::Implicitfast => MjtIntegrator::mjINT_IMPLICITFAST,
+        Integrator::Rk4 => MjtIntegrator::mjINT_RK4,
+    } as i32;
 }
 
 fn mat(m: &[f64; 9]) -> Matrix3<f64> {
@@ -126,6 +144,9 @@ impl Rig {
         let antenna = (site("antenna")?, sensor("antenna_vel")?);
         if let Some(hz) = rig.physics_hz {
             model.opt_mut().timestep = 1.0 / f64::from(hz);
+        }
+        if let Some(i) = rig.integrator {
+            set_integrator(model.opt_mut(), i);
         }
         let dt = model.opt().timestep;
         let hz = (1.0 / dt).round();
@@ -285,5 +306,71 @@ impl Rig {
             return Err(SimError::Diverged { t });
         }
         Ok(rec)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_integrator_takes_the_step_it_names() {
+        // m ẍ = -k x - c ẋ on one slide, stepped by MuJoCo and by each scheme written out.
+        let (m, k, c, h) = (2.0, 800.0, 30.0, 1.0 / 600.0);
+        let xml = format!(
+            "<mujoco><option timestep=\"{h}\" gravity=\"0 0 0\"/><worldbody><body>\
+             <joint type=\"slide\" axis=\"1 0 0\" stiffness=\"{k}\" damping=\"{c}\"/>\
+             <geom type=\"sphere\" size=\"0.1\" mass=\"{m}\"/></body></worldbody></mujoco>"
+        );
+        let acc = |x: f64, v: f64, mass: f64| (-k * x - c * v) / mass;
+        let semi_implicit = |(x, v): (f64, f64), mass: f64| {
+            let v1 = v + h * acc(x, v, mass);
+            (x + h * v1, v1)
+        };
+        let rk4 = |(x, v): (f64, f64)| {
+            let f = |x: f64, v: f64| (v, acc(x, v, m));
+            let k1 = f(x, v);
+            let k2 = f(x + h / 2.0 * k1.0, v + h / 2.0 * k1.1);
+            let k3 = f(x + h / 2.0 * k2.0, v + h / 2.0 * k2.1);
+            let k4 = f(x + h * k3.0, v + h * k3.1);
+            (
+                x + h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0),
+                v + h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1),
+            )
+        };
+        let mut ends = Vec::new();
+        for i in [
+            Integrator::Euler,
+            Integrator::EulerExplicit,
+            Integrator::Implicitfast,
+            Integrator::Rk4,
+        ] {
+            let mut model = MjModel::from_xml_string(&xml).unwrap();
+            set_integrator(model.opt_mut(), i);
+            let mut data = MjData::new(Box::new(model));
+            data.qpos_mut()[0] = 0.01;
+            let mut want = (0.01, 0.0);
+            for step in 0..300 {
+                data.step();
+                want = match i {
+                    // Implicit damping: (m + h c) a = -k x - c v.
+                    Integrator::Euler | Integrator::Implicitfast => semi_implicit(want, m + h * c),
+                    Integrator::EulerExplicit => semi_implicit(want, m),
+                    Integrator::Rk4 => rk4(want),
+                };
+                let (x, v) = (data.qpos()[0], data.qvel()[0]);
+                assert!(
+                    (x - want.0).abs() < 1e-12 && (v - want.1).abs() < 1e-10,
+                    "{i:?}, step {step}: ({x}, {v}) against ({}, {})",
+                    want.0,
+                    want.1
+                );
+            }
+            ends.push(want.0);
+        }
+        // The schemes differ by far more than the tolerance, so a setting that did not take
+        // would fail above.
+        let apart = |a: f64, b: f64| (a - b).abs() > 0.01 * a.abs();
+        assert!(apart(ends[0], ends[1]) && apart(ends[0], ends[3]), "{ends:?}");
     }
 }

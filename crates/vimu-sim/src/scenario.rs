@@ -107,6 +107,22 @@ pub enum MountModel {
     Mujoco,
 }
 
+/// MuJoCo's integrator for a scenario, in place of the model's own (docs/simulator.md,
+/// "Physics rate": the car's statistics move at first order in the step under the Euler
+/// family, much less under `rk4`, which costs about 2.5 times as much per step).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Integrator {
+    /// Semi-implicit Euler, joint damping implicit (MuJoCo's `Euler`).
+    Euler,
+    /// Semi-implicit Euler with every joint damper explicit (`Euler`, `eulerdamp` disabled).
+    EulerExplicit,
+    /// Semi-implicit Euler, damping and actuator velocity terms implicit (the car's own).
+    Implicitfast,
+    /// Classical fourth-order Runge-Kutta.
+    Rk4,
+}
+
 impl MountModel {
     fn is_linear(&self) -> bool {
         *self == MountModel::Linear
@@ -286,6 +302,9 @@ pub struct Scenario {
     /// divide it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub physics_hz: Option<u32>,
+    /// MuJoCo's integrator in place of the model's own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub integrator: Option<Integrator>,
     /// Seconds to simulate; default: the route's nominal time plus 10 s.
     #[serde(default)]
     pub duration_s: Option<f64>,

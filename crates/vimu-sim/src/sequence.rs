@@ -374,6 +374,7 @@ fn build_platform(sc: &Scenario, ctx: &SimContext) -> Result<(Box<dyn Platform>,
     let route = Route::new(&sc.route, heading0);
     let model = RigModel {
         physics_hz: sc.physics_hz,
+        integrator: sc.integrator,
         ..RigModel::new(&xml, &model_file, [&low, &refr])
     };
     let platform: Box<dyn Platform> = match sc.platform {

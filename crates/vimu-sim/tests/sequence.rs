@@ -331,3 +331,42 @@ fn rates_that_do_not_divide_the_physics_rate_and_odd_timesteps_are_errors_naming
     assert!(e.contains("odd.xml") && e.contains("timestep 0.0013"), "{e}");
     std::fs::remove_dir_all(&out).ok();
 }
+
+#[test]
+fn a_scenarios_integrator_is_parsed_recorded_and_remakes_its_folder() {
+    use vimu_sim::scenario::Integrator;
+    let mut sc = car_scenario("rk4", 5, ROUTE);
+    sc.integrator = Some(Integrator::Rk4);
+    let text = sc.to_toml();
+    assert!(text.contains("integrator = \"rk4\""), "{text}");
+    let bad = text.replace("integrator = \"rk4\"", "integrator = \"rk5\"");
+    let e = vimu_sim::Scenario::from_toml_str(&bad, std::path::Path::new("bad.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("bad.toml") && e.contains("line") && e.contains("rk5") && e.contains("euler-explicit"),
+        "{e}"
+    );
+    let (a, again, euler) = (tmp("rk4-a"), tmp("rk4-again"), tmp("rk4-euler"));
+    vimu_sim::simulate_sequence(&sc, &ctx(), &a, 12.0, &mut |_| {}).unwrap();
+    let resolved = vimu_sim::Scenario::load(&a.join("scenario.toml")).unwrap();
+    assert_eq!(resolved.integrator, Some(Integrator::Rk4));
+    vimu_sim::simulate_sequence(&resolved, &ctx(), &again, 12.0, &mut |_| {}).unwrap();
+    let default = vimu_sim::Scenario {
+        integrator: None,
+        ..sc
+    };
+    vimu_sim::simulate_sequence(&default, &ctx(), &euler, 12.0, &mut |_| {}).unwrap();
+    let file = |d: &std::path::Path| std::fs::read(d.join("imu_ideal.csv")).unwrap();
+    assert!(
+        file(&a) == file(&again),
+        "remade from scenario.toml, the data differ"
+    );
+    assert!(
+        file(&a) != file(&euler),
+        "rk4 gave the model's own integrator's data"
+    );
+    for d in [a, again, euler] {
+        std::fs::remove_dir_all(&d).ok();
+    }
+}
