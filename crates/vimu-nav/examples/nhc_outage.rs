@@ -4,8 +4,9 @@
 //! all its error terms or with one group of them only. Mean over the draws of |δN| (along
 //! track), |δE| (cross track) and the horizontal error at the outage's last second.
 //!
-//! `cargo run --release -p vimu-nav --example nhc_outage -- [draws] [nhc_std_m_s]`
-//! (defaults 30 and 0.1).
+//! `cargo run --release -p vimu-nav --example nhc_outage -- [draws] [nhc_std_m_s] [lumped |
+//! datasheet] [speed_m_s]` (defaults 30, 0.1, lumped as the test, 12: the mean speed, its
+//! swing scaled with it).
 
 use nalgebra::Vector3;
 use vimu_allan::profile::SensorProfile;
@@ -113,11 +114,20 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let draws: u64 = args.next().map_or(30, |s| s.parse().expect("draws: an integer"));
     let nhc_std: f64 = args.next().map_or(0.1, |s| s.parse().expect("NHC 1σ: a number"));
+    let mapping: BiasMapping = args.next().map_or(BiasMapping::Lumped, |s| {
+        s.parse().expect("mapping: lumped or datasheet")
+    });
+    let speed: f64 = args.next().map_or(12.0, |s| s.parse().expect("mean speed: m/s"));
     let profiles = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/profiles");
     let base = vimu_nav::pipeline::load_profile("hguide-i300", &profiles).expect("the i300 profile");
-    let model = ImuStochastic::from_profile_with(&base, BiasMapping::Lumped);
+    let model = ImuStochastic::from_profile_with(&base, mapping);
+    // The test's drive, its speed and its ±5 m/s swing scaled together.
+    let mut drive = AnalyticTrajectory::straight_drive(241.0);
+    let k = speed / drive.north.poly[1];
+    drive.north.poly[1] *= k;
+    drive.north.sines.iter_mut().for_each(|s| s.0 *= k);
     let d = simulate(
-        &AnalyticTrajectory::straight_drive(241.0),
+        &drive,
         &SimConfig {
             duration_s: 240.0,
             imu_rate_hz: 100.0,
@@ -126,7 +136,9 @@ fn main() {
         },
     )
     .expect("the drive simulates");
-    println!("{draws} draws, NHC 1σ {nhc_std} m/s; mean |error| at the end of the 60 s outage, m");
+    println!(
+        "{draws} draws, NHC 1σ {nhc_std} m/s, {mapping:?} bias model, {speed} m/s; mean |error| at the end of the 60 s outage, m"
+    );
     println!("| terms simulated | along | cross | horizontal | NHC: along | cross | horizontal |");
     println!("| --- | --- | --- | --- | --- | --- | --- |");
     let only = |f: fn(&mut Terms)| {
