@@ -109,7 +109,7 @@ pub enum MountModel {
 
 /// MuJoCo's integrator for a scenario, in place of the model's own (docs/simulator.md,
 /// "Physics rate": the car's statistics move at first order in the step under the Euler
-/// family, much less under `rk4`, which costs about 2.5 times as much per step).
+/// family, much less under `rk4`, which costs 3.2-4 times as much per step).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Integrator {
