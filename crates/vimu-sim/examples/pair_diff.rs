@@ -110,16 +110,10 @@ fn main() {
     let hz: Option<u32> = args
         .iter()
         .find_map(|a| a.strip_prefix("hz=").map(|v| v.parse().expect("hz=N")));
-    let integrator = args.iter().find_map(|a| a.strip_prefix("integrator=")).map(|v| {
-        use vimu_sim::scenario::Integrator::*;
-        match v {
-            "euler" => Euler,
-            "euler-explicit" => EulerExplicit,
-            "implicitfast" => Implicitfast,
-            "rk4" => Rk4,
-            other => panic!("integrator={other}: one of euler, euler-explicit, implicitfast, rk4"),
-        }
-    });
+    let integrator: Option<vimu_sim::scenario::Integrator> = args
+        .iter()
+        .find_map(|a| a.strip_prefix("integrator="))
+        .map(|v| v.parse().unwrap_or_else(|e| panic!("integrator={e}")));
     let no_engine = args.iter().any(|a| a == "noengine");
     args.retain(|a| !a.starts_with("hz=") && !a.starts_with("integrator=") && a != "noengine");
     let scale: f64 = args
@@ -144,8 +138,8 @@ fn main() {
     if let Some(hz) = hz {
         job.scenario.physics_hz = Some(hz);
     }
-    if integrator.is_some() {
-        job.scenario.integrator = integrator;
+    if let Some(i) = integrator {
+        job.scenario.integrator = Some(i);
     }
     if no_engine {
         job.scenario.engine.force_n = 0.0;

@@ -110,8 +110,7 @@ pub enum MountModel {
 /// MuJoCo's integrator for a scenario, in place of the model's own (docs/simulator.md,
 /// "Physics rate": the car's statistics move at first order in the step under the Euler
 /// family, much less under `rk4`, which costs 3.2-4 times as much per step).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Integrator {
     /// Semi-implicit Euler, joint damping implicit (MuJoCo's `Euler`).
     Euler,
@@ -122,6 +121,13 @@ pub enum Integrator {
     /// Classical fourth-order Runge-Kutta.
     Rk4,
 }
+
+vimu_core::choices!(Integrator {
+    Euler => "euler",
+    EulerExplicit => "euler-explicit",
+    Implicitfast => "implicitfast",
+    Rk4 => "rk4",
+});
 
 impl MountModel {
     fn is_linear(&self) -> bool {
