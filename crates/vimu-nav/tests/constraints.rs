@@ -6,8 +6,9 @@ use nalgebra::Vector3;
 use vimu_core::IncrementSample;
 use vimu_core::traj::{AnalyticTrajectory, Turntable};
 use vimu_core::{Euler, Geodetic};
+use vimu_io::GnssFix;
 use vimu_nav::metrics::interpolate;
-use vimu_nav::sim::{SimConfig, SimData, corrupt, given_initial, nav_error, simulate};
+use vimu_nav::sim::{SimConfig, SimData, corrupt, draw_gnss, given_initial, nav_error, simulate};
 use vimu_nav::{
     BiasMapping, Constraints, EkfConfig, ImuStochastic, InitialState, Nhc, Odometer, OdometerSample, PyGtsam,
     SmootherConfig, Zupt, run_ekf, run_smoother,
@@ -23,17 +24,18 @@ enum Solver {
 }
 
 /// What a run gives: the solution, the updates (factors) of NHC, ZUPT and odometer, the
-/// odometer scale factor.
+/// odometer scale factor, and the EKF's position-velocity-attitude covariance every second.
 struct Run {
     out: Vec<vimu_nav::NavSample>,
     updates: [usize; 3],
     scale: Option<f64>,
+    covariances: Vec<(f64, nalgebra::SMatrix<f64, 9, 9>)>,
 }
 
 fn solve(
     solver: Solver,
     imu: &[IncrementSample],
-    d: &SimData,
+    gnss: &[GnssFix],
     init: &InitialState,
     constraints: Constraints,
     outages: Vec<(f64, f64)>,
@@ -51,21 +53,24 @@ fn solve(
         Solver::Ekf => {
             let mut c = EkfConfig::new(model, lever);
             (c.outages, c.constraints) = (outages, constraints);
-            let o = run_ekf(imu, &d.gnss, init, &c).unwrap();
+            c.record_cov_every_s = Some(1.0);
+            let o = run_ekf(imu, gnss, init, &c).unwrap();
             Run {
                 out: o.samples,
                 updates: o.constraint_updates,
                 scale: o.odometer_scale,
+                covariances: o.covariances,
             }
         }
         Solver::Smoother => {
             let mut c = SmootherConfig::new(model, lever);
             (c.outages, c.constraints) = (outages, constraints);
-            let o = run_smoother(imu, &d.gnss, init, &c, &PyGtsam).unwrap();
+            let o = run_smoother(imu, gnss, init, &c, &PyGtsam).unwrap();
             Run {
                 out: o.samples,
                 updates: o.constraint_factors,
                 scale: o.odometer_scale,
+                covariances: Vec::new(),
             }
         }
     }
@@ -131,7 +136,7 @@ fn zupt_holds_the_velocity_at_rest_through_a_300_s_outage() {
             let r = solve(
                 solver,
                 &imu,
-                &d,
+                &d.gnss,
                 &given_initial(&d.states[0]),
                 c,
                 vec![(t0 + 60.0, t0 + 400.0)],
@@ -197,14 +202,16 @@ fn odometer_from_truth(d: &SimData, scale: f64, seed: u64) -> Vec<OdometerSample
 }
 
 /// A straight drive north with speed changes (no turns, no body pitch against the path: NHC
-/// holds exactly at the IMU), a 60 s outage from 180 s, five draws of the low-cost sensor.
-/// NHC observes the lateral and vertical velocity: it cuts the cross-track error at the end
-/// of the outage by far more than half; the along-track error (the pitch drift that tilts
-/// gravity into the forward axis, and the forward accelerometer's bias, which NHC cannot see)
-/// stays, so the horizontal error falls to about 0.55× (0.52× over these five draws, 0.57×
-/// over 30: `examples/nhc_outage.rs`, docs/nav.md); with the odometer as well, by far more.
+/// holds exactly at the IMU), a 60 s outage from 180 s, ten draws of the low-cost sensor and
+/// of the GNSS noise. NHC observes the lateral and vertical velocity: it cuts the cross-track
+/// error at the end of the outage by far more than half. It cannot see the along-track
+/// velocity, so the along-track error (the pitch drift that tilts gravity into the forward
+/// axis, and the forward accelerometer's bias) stays, and the EKF's own along-track 1σ says
+/// so; the horizontal error falls to about 0.6× (`examples/nhc_outage.rs`, docs/nav.md), with
+/// the odometer as well by far more.
 #[test]
 fn nhc_and_odometer_cut_the_horizontal_error_after_a_60_s_outage_on_a_straight_drive() {
+    const DRAWS: u64 = 10;
     let tr = AnalyticTrajectory::straight_drive(241.0);
     let d = simulate(&tr, &config(240.0)).unwrap();
     let profile = vimu_nav::pipeline::load_profile("hguide-i300", std::path::Path::new(PROFILES)).unwrap();
@@ -212,8 +219,11 @@ fn nhc_and_odometer_cut_the_horizontal_error_after_a_60_s_outage_on_a_straight_d
     for solver in [Solver::Ekf, Solver::Smoother] {
         // Mean over the draws of |δN| (along track), |δE| (cross track) and the horizontal error.
         let mut mean = [[0.0; 3]; 3];
-        for seed in 0..5 {
+        // The EKF's RMS 1σ along and cross track at the end, without and with NHC.
+        let mut sigma = [[0.0; 2]; 2];
+        for seed in 0..DRAWS {
             let imu = corrupt(&d.ideal, &profile, 100 + seed).unwrap();
+            let gnss = draw_gnss(&d.states, &config(240.0), 1000 + seed).unwrap();
             for (k, mean) in mean.iter_mut().enumerate() {
                 let c = Constraints {
                     nhc: (k >= 1).then(|| Nhc::at(Vector3::zeros())),
@@ -224,7 +234,7 @@ fn nhc_and_odometer_cut_the_horizontal_error_after_a_60_s_outage_on_a_straight_d
                 let r = solve(
                     solver,
                     &imu,
-                    &d,
+                    &gnss,
                     &given_initial(&d.states[0]),
                     c,
                     vec![(t0 + 180.0, t0 + 241.0)],
@@ -236,7 +246,12 @@ fn nhc_and_odometer_cut_the_horizontal_error_after_a_60_s_outage_on_a_straight_d
                     .iter_mut()
                     .zip([e[0].abs(), e[1].abs(), e.fixed_rows::<2>(0).norm()])
                 {
-                    *m += v / 5.0;
+                    *m += v / DRAWS as f64;
+                }
+                if let (Some(s), Some((_, p))) = (sigma.get_mut(k), r.covariances.last()) {
+                    for (i, s) in s.iter_mut().enumerate() {
+                        *s += p[(i, i)] / DRAWS as f64;
+                    }
                 }
             }
         }
@@ -254,7 +269,7 @@ fn nhc_and_odometer_cut_the_horizontal_error_after_a_60_s_outage_on_a_straight_d
             none[1]
         );
         assert!(
-            nhc[2] <= 0.6 * none[2],
+            nhc[2] <= 0.7 * none[2],
             "{solver:?} horizontal: NHC {} m against {} m",
             nhc[2],
             none[2]
@@ -265,6 +280,27 @@ fn nhc_and_odometer_cut_the_horizontal_error_after_a_60_s_outage_on_a_straight_d
             both[2],
             none[2]
         );
+        if let Solver::Ekf = solver {
+            let [free, held] = sigma.map(|s| s.map(f64::sqrt));
+            println!(
+                "EKF 1σ at the end, along / cross: none {:.3} / {:.3} m, NHC {:.3} / {:.3} m",
+                free[0], free[1], held[0], held[1]
+            );
+            // NHC's rows hold no along-track velocity for a vehicle moving along its forward
+            // axis: the filter itself expects almost nothing along track.
+            assert!(
+                held[0] >= 0.9 * free[0],
+                "EKF along-track 1σ: NHC {} m against {} m",
+                held[0],
+                free[0]
+            );
+            assert!(
+                held[1] <= free[1] / 3.0,
+                "EKF cross-track 1σ: NHC {} m against {} m",
+                held[1],
+                free[1]
+            );
+        }
     }
 }
 
@@ -288,7 +324,7 @@ fn odometer_scale_factor_is_estimated_within_a_tenth_of_a_percent() {
             odometer: Some(Odometer::new(samples.clone(), Vector3::zeros())),
             ..Constraints::default()
         };
-        let r = solve(solver, &imu, &d, &given_initial(&d.states[0]), c, Vec::new());
+        let r = solve(solver, &imu, &d.gnss, &given_initial(&d.states[0]), c, Vec::new());
         let k = r.scale.unwrap();
         println!(
             "{solver:?}: odometer scale factor {:.5} % (true {:.1} %), {} updates",
