@@ -9,10 +9,11 @@
 //! for a filter whose model is the truth (`matched`).
 //!
 //! `cargo run --release -p vimu-nav --example nhc_outage -- [draws] [nhc_std_m_s] [lumped |
-//! datasheet] [speed_m_s] [as-is | matched] [swinging | steady]` (defaults 30, 0.1, lumped as
-//! the test, 12: the mean speed, its swing scaled with it; the i300 as profiled, or with each
-//! bias the lumped model's one Gauss-Markov process and no terms outside the filter's model;
-//! the speed swinging ±5 m/s (scaled) or constant).
+//! datasheet] [speed_m_s] [as-is | matched] [swinging | steady] [all | scale-factor |
+//! misalignment | g-sensitivity | thermal]` (defaults 30, 0.1, lumped as the test, 12: the
+//! mean speed, its swing scaled with it; the i300 as profiled, or with each bias the lumped
+//! model's one Gauss-Markov process and no terms outside the filter's model; the speed
+//! swinging ±5 m/s (scaled) or constant; which of the systematic terms the sensor has).
 
 use nalgebra::Vector3;
 use vimu_allan::profile::SensorProfile;
@@ -185,6 +186,37 @@ fn matched_profile(p: &SensorProfile) -> SensorProfile {
     p
 }
 
+/// Keeps one of the profile's systematic terms (scale factor, misalignment, g-sensitivity,
+/// thermal) and sets the others to zero; `all` keeps them all.
+fn keep_systematic(p: &mut SensorProfile, keep: &str) -> Result<(), String> {
+    const NAMES: [&str; 5] = ["all", "scale-factor", "misalignment", "g-sensitivity", "thermal"];
+    if !NAMES.contains(&keep) {
+        return Err(format!(
+            "systematic terms: one of {}, not {keep:?}",
+            NAMES.join(", ")
+        ));
+    }
+    let drop = |name: &str| keep != "all" && keep != name;
+    let (g, a) = (&mut p.gyro, &mut p.accel);
+    if drop("scale-factor") {
+        g.scale_factor_ppm = [0.0; 3];
+        a.scale_factor_ppm = [0.0; 3];
+    }
+    if drop("misalignment") {
+        g.misalignment_mrad = 0.0;
+        a.misalignment_mrad = 0.0;
+    }
+    if drop("g-sensitivity") {
+        g.g_sensitivity_deg_h_per_g = 0.0;
+    }
+    if drop("thermal") {
+        g.thermal = None;
+        a.thermal = None;
+        p.thermal = None;
+    }
+    Ok(())
+}
+
 /// The next argument, or `default` where there is none; an unreadable one is an error that
 /// names it.
 fn arg<T: std::str::FromStr>(
@@ -216,12 +248,15 @@ fn main() -> Result<(), String> {
     let speed: f64 = arg(&mut args, "mean speed (m/s)", 12.0)?;
     let matched = either(&mut args, "truth", ["as-is", "matched"])?;
     let steady = either(&mut args, "drive", ["swinging", "steady"])?;
+    let systematic: String = arg(&mut args, "systematic terms", "all".to_string())?;
     let profiles = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/profiles");
-    let mut base = vimu_nav::pipeline::load_profile("hguide-i300", &profiles).expect("the i300 profile");
+    let mut base = vimu_nav::pipeline::load_profile("hguide-i300", &profiles).map_err(|e| e.to_string())?;
     if matched {
         base = matched_profile(&base);
     }
+    // The filter's model is the sensor's whatever terms a run leaves out of the truth.
     let model = ImuStochastic::from_profile_with(&base, mapping);
+    keep_systematic(&mut base, &systematic)?;
     // The test's drive, its speed and its ±5 m/s swing scaled together (or no swing).
     let mut drive = AnalyticTrajectory::straight_drive(241.0);
     let k = speed / drive.north.poly[1];
@@ -236,7 +271,7 @@ fn main() -> Result<(), String> {
     };
     let d = simulate(&drive, &cfg).expect("the drive simulates");
     println!(
-        "{draws} draws, NHC 1σ {nhc_std} m/s, {mapping:?} bias model, {} i300, {speed} m/s {}; mean |error| at the end of the 60 s outage, m",
+        "{draws} draws, NHC 1σ {nhc_std} m/s, {mapping:?} bias model, {} i300, {speed} m/s {}, systematic terms: {systematic}; mean |error| at the end of the 60 s outage, m",
         if matched { "matched" } else { "as-is" },
         if steady { "steady" } else { "swinging" },
     );
