@@ -186,57 +186,83 @@ fn matched_profile(p: &SensorProfile) -> SensorProfile {
     p
 }
 
-/// Keeps one of the profile's systematic terms (scale factor, misalignment, g-sensitivity,
-/// thermal) and sets the others to zero; `all` keeps them all.
-fn keep_systematic(p: &mut SensorProfile, keep: &str) -> Result<(), String> {
-    const NAMES: [&str; 5] = ["all", "scale-factor", "misalignment", "g-sensitivity", "thermal"];
-    if !NAMES.contains(&keep) {
-        return Err(format!(
-            "systematic terms: one of {}, not {keep:?}",
-            NAMES.join(", ")
-        ));
-    }
-    let drop = |name: &str| keep != "all" && keep != name;
+/// Which of the sensor's systematic terms the simulated truth keeps.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Systematic {
+    All,
+    ScaleFactor,
+    Misalignment,
+    GSensitivity,
+    Thermal,
+}
+
+vimu_core::choices!(Systematic {
+    All => "all",
+    ScaleFactor => "scale-factor",
+    Misalignment => "misalignment",
+    GSensitivity => "g-sensitivity",
+    Thermal => "thermal",
+});
+
+/// The truth the draws simulate: the i300 as profiled or [`matched_profile`].
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Truth {
+    AsIs,
+    Matched,
+}
+
+vimu_core::choices!(Truth { AsIs => "as-is", Matched => "matched" });
+
+/// The drive's speed: swinging ±5 m/s (scaled with the mean) or constant.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Drive {
+    Swinging,
+    Steady,
+}
+
+vimu_core::choices!(Drive { Swinging => "swinging", Steady => "steady" });
+
+/// Sets the profile's systematic terms other than `keep` to zero.
+fn keep_systematic(p: &mut SensorProfile, keep: Systematic) {
+    let drop = |term| keep != Systematic::All && keep != term;
     let (g, a) = (&mut p.gyro, &mut p.accel);
-    if drop("scale-factor") {
+    if drop(Systematic::ScaleFactor) {
         g.scale_factor_ppm = [0.0; 3];
         a.scale_factor_ppm = [0.0; 3];
     }
-    if drop("misalignment") {
+    if drop(Systematic::Misalignment) {
         g.misalignment_mrad = 0.0;
         a.misalignment_mrad = 0.0;
     }
-    if drop("g-sensitivity") {
+    if drop(Systematic::GSensitivity) {
         g.g_sensitivity_deg_h_per_g = 0.0;
     }
-    if drop("thermal") {
+    if drop(Systematic::Thermal) {
         g.thermal = None;
         a.thermal = None;
         p.thermal = None;
     }
-    Ok(())
 }
 
 /// The next argument, or `default` where there is none; an unreadable one is an error that
 /// names it.
-fn arg<T: std::str::FromStr>(
+fn arg<T: std::str::FromStr<Err: std::fmt::Display>>(
     args: &mut impl Iterator<Item = String>,
     name: &str,
     default: T,
 ) -> Result<T, String> {
     match args.next() {
         None => Ok(default),
-        Some(s) => s.parse().map_err(|_| format!("{name}: cannot read {s:?}")),
-    }
-}
-
-/// One of two words: `false` for the first (or none), `true` for the second.
-fn either(args: &mut impl Iterator<Item = String>, name: &str, [no, yes]: [&str; 2]) -> Result<bool, String> {
-    match args.next() {
-        None => Ok(false),
-        Some(s) if s == no => Ok(false),
-        Some(s) if s == yes => Ok(true),
-        Some(s) => Err(format!("{name}: {no} or {yes}, not {s:?}")),
+        Some(s) => s.parse::<T>().map_err(|e| {
+            // A choice's error already quotes what was written; a number's does not.
+            let e = e.to_string();
+            let quoted = format!("{s:?}");
+            if e.starts_with(&quoted) {
+                format!("{name}: {e}")
+            } else {
+                format!("{name}: {quoted}: {e}")
+            }
+        }),
     }
 }
 
@@ -244,24 +270,24 @@ fn main() -> Result<(), String> {
     let mut args = std::env::args().skip(1);
     let draws: u64 = arg(&mut args, "draws (an integer)", 30)?;
     let nhc_std: f64 = arg(&mut args, "NHC 1σ (m/s)", 0.1)?;
-    let mapping: BiasMapping = arg(&mut args, "bias model (lumped or datasheet)", BiasMapping::Lumped)?;
+    let mapping = arg(&mut args, "bias model", BiasMapping::Lumped)?;
     let speed: f64 = arg(&mut args, "mean speed (m/s)", 12.0)?;
-    let matched = either(&mut args, "truth", ["as-is", "matched"])?;
-    let steady = either(&mut args, "drive", ["swinging", "steady"])?;
-    let systematic: String = arg(&mut args, "systematic terms", "all".to_string())?;
+    let truth = arg(&mut args, "truth", Truth::AsIs)?;
+    let drive_kind = arg(&mut args, "drive", Drive::Swinging)?;
+    let systematic = arg(&mut args, "systematic terms", Systematic::All)?;
     let profiles = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/profiles");
     let mut base = vimu_nav::pipeline::load_profile("hguide-i300", &profiles).map_err(|e| e.to_string())?;
-    if matched {
+    if truth == Truth::Matched {
         base = matched_profile(&base);
     }
     // The filter's model is the sensor's whatever terms a run leaves out of the truth.
     let model = ImuStochastic::from_profile_with(&base, mapping);
-    keep_systematic(&mut base, &systematic)?;
+    keep_systematic(&mut base, systematic);
     // The test's drive, its speed and its ±5 m/s swing scaled together (or no swing).
     let mut drive = AnalyticTrajectory::straight_drive(241.0);
     let k = speed / drive.north.poly[1];
     drive.north.poly[1] *= k;
-    let swing = if steady { 0.0 } else { k };
+    let swing = if drive_kind == Drive::Steady { 0.0 } else { k };
     drive.north.sines.iter_mut().for_each(|s| s.0 *= swing);
     let cfg = SimConfig {
         duration_s: 240.0,
@@ -271,9 +297,7 @@ fn main() -> Result<(), String> {
     };
     let d = simulate(&drive, &cfg).expect("the drive simulates");
     println!(
-        "{draws} draws, NHC 1σ {nhc_std} m/s, {mapping:?} bias model, {} i300, {speed} m/s {}, systematic terms: {systematic}; mean |error| at the end of the 60 s outage, m",
-        if matched { "matched" } else { "as-is" },
-        if steady { "steady" } else { "swinging" },
+        "{draws} draws, NHC 1σ {nhc_std} m/s, {mapping} bias model, {truth} i300, {speed} m/s {drive_kind}, systematic terms: {systematic}; mean |error| at the end of the 60 s outage, m"
     );
     println!("| terms simulated | along | cross | horizontal | NHC: along | cross | horizontal |");
     println!("| --- | --- | --- | --- | --- | --- | --- |");
