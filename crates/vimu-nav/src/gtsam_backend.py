@@ -157,6 +157,8 @@ def solve(mode, gravity, coriolis, noise, lever_arm, init, init_sigma, epoch_t, 
     isam = None
     if mode == "incremental":
         ip = gtsam.ISAM2Params()
+        # QR, as for batch below: Cholesky squares the condition number.
+        ip.setFactorization("QR")
         isam = gtsam.ISAM2(ip)
     new_values = gtsam.Values()
     state = gtsam.NavState(pose, vel)
@@ -212,6 +214,11 @@ def solve(mode, gravity, coriolis, noise, lever_arm, init, init_sigma, epoch_t, 
     else:
         lm = gtsam.LevenbergMarquardtParams()
         lm.setMaxIterations(100)
+        # QR, not Cholesky, which squares the condition number: with a bias walk 1e5 times
+        # tighter than the bias prior (a constant turn-on bias, its walk floored) Cholesky's
+        # steps stopped short of the optimum (tests/consistency.rs, constant gyro bias). It
+        # costs about 7 % of a 600 s run.
+        lm.setLinearSolverType("MULTIFRONTAL_QR")
         result = gtsam.LevenbergMarquardtOptimizer(every, values, lm).optimize()
     error = every.error(result)
     cov = epoch_covariances(joint_marginals(every, result, isam), n)

@@ -12,30 +12,8 @@ use vimu_nav::{
     metrics::interpolate, run_ekf, run_smoother,
 };
 
-/// A tactical-MEMS-like sensor whose errors are exactly of the filter's model class: white
-/// noise, one Gauss-Markov bias per axis, constant scale factors; no misalignment, no
-/// g-sensitivity, no rate random walk, no turn-on bias (which the filter would model as part
-/// of the GM process).
-const PROFILE: &str = r#"
-name = "gm-test"
-sample_rate_hz = 100.0
-[gyro]
-scale_factor_ppm = [300.0, 300.0, 300.0]
-[gyro.noise]
-arw_deg_sqrt_h = [0.15, 0.15, 0.15]
-bias_instability_deg_h = [3.0, 3.0, 3.0]
-[gyro.bias_instability_model]
-kind = "gauss_markov"
-corr_time_s = 600.0
-[accel]
-scale_factor_ppm = [300.0, 300.0, 300.0]
-[accel.noise]
-vrw_m_s_sqrt_h = [0.03, 0.03, 0.03]
-bias_instability_ug = [100.0, 100.0, 100.0]
-[accel.bias_instability_model]
-kind = "gauss_markov"
-corr_time_s = 600.0
-"#;
+/// A sensor whose errors are exactly of the EKF's model class (the file says which terms).
+const PROFILE: &str = include_str!("profiles/gm-test.toml");
 
 /// Wilson-Hilferty quantile of chi-square with `k` degrees of freedom at normal quantile `z`.
 fn chi2_quantile(k: f64, z: f64) -> f64 {
@@ -61,12 +39,12 @@ impl PerAxis {
         }
     }
 
+    fn values(&self) -> [f64; 9] {
+        self.sums.map(|s| s / self.count as f64)
+    }
+
     fn means(&self) -> String {
-        let m: Vec<String> = self
-            .sums
-            .iter()
-            .map(|s| format!("{:.2}", s / self.count as f64))
-            .collect();
+        let m: Vec<String> = self.values().iter().map(|v| format!("{v:.2}")).collect();
         format!(
             "pos {} / vel {} / att {}",
             m[..3].join(" "),
@@ -217,25 +195,15 @@ fn ekf_nees_within_chi_square_bounds_with_outages_long() {
     check(600.0, 50, Some((120.0, 30.0)), 0.9);
 }
 
-/// The smoother's model class: white noise and a Gauss-Markov bias whose correlation time is
-/// long against the run (GTSAM walks its biases with the GM driving noise), no scale factor
-/// (GTSAM has no such state).
-const SMOOTHER_PROFILE: &str = r#"
-name = "gm-test-no-scale"
-sample_rate_hz = 100.0
-[gyro.noise]
-arw_deg_sqrt_h = [0.15, 0.15, 0.15]
-bias_instability_deg_h = [3.0, 3.0, 3.0]
-[gyro.bias_instability_model]
-kind = "gauss_markov"
-corr_time_s = 600.0
-[accel.noise]
-vrw_m_s_sqrt_h = [0.03, 0.03, 0.03]
-bias_instability_ug = [100.0, 100.0, 100.0]
-[accel.bias_instability_model]
-kind = "gauss_markov"
-corr_time_s = 600.0
-"#;
+/// Base seeds of a Monte Carlo's IMU noise, initial state and GNSS noise (run `r` adds `r`).
+type Seeds = [u64; 3];
+/// The smoother tests' draws; `EKF_SEEDS` are the EKF tests' IMU and GNSS draws (their initial
+/// states are drawn with another prior, so `2000 + r` here gives other initial errors).
+const SMOOTHER_SEEDS: Seeds = [3000, 4000, 6000];
+const EKF_SEEDS: Seeds = [1000, 2000, 5000];
+
+/// A sensor of the smoother's model class (no scale factors).
+const SMOOTHER_PROFILE: &str = include_str!("profiles/gm-test-no-scale.toml");
 
 /// What the smoother's Monte Carlo runs give: per epoch time the NEES summed over runs (of
 /// the covariances as reported and scaled by `1 / 100`, deviations 10 times too small), and
@@ -258,11 +226,12 @@ fn smoother_runs(
     profile: &SensorProfile,
     runs: u64,
     mode: SolveMode,
+    seeds: Seeds,
 ) -> SmootherRuns {
     let model = ImuStochastic::from_profile_with(profile, BiasMapping::Lumped);
     let mut out = SmootherRuns::default();
     for r in 0..runs {
-        let imu = corrupt(&d.ideal, profile, 3000 + r).unwrap();
+        let imu = corrupt(&d.ideal, profile, seeds[0] + r).unwrap();
         // The smoother's prior is isotropic per block (its largest deviation), so the
         // initial state is drawn that way.
         let init: InitialState = perturbed_initial(
@@ -270,12 +239,12 @@ fn smoother_runs(
             Vector3::repeat(0.3),
             Vector3::repeat(0.05),
             Vector3::repeat(0.2f64.to_radians()),
-            4000 + r,
+            seeds[1] + r,
         )
         .unwrap();
         let mut cfg = SmootherConfig::new(model, Vector3::new(0.5, -0.3, -1.2));
         cfg.mode = mode;
-        let gnss = draw_gnss(&d.states, sim, 6000 + r).unwrap();
+        let gnss = draw_gnss(&d.states, sim, seeds[2] + r).unwrap();
         let o = run_smoother(&imu, &gnss, &init, &cfg, &PyGtsam).unwrap();
         if out.times.is_empty() {
             out.times = o.covariances.iter().map(|c| c.0).collect();
@@ -320,10 +289,10 @@ fn band(times: &[f64], sums: &[f64], runs: u64) -> (f64, f64) {
 }
 
 /// `min_inside`: the least fraction of epochs inside the per-epoch band, where it is asked.
-fn check_smoother(seconds: f64, runs: u64, mode: SolveMode, min_inside: Option<f64>) {
+fn check_smoother(seconds: f64, runs: u64, mode: SolveMode, min_inside: Option<f64>, seeds: Seeds) {
     let (sim, d) = drive(seconds);
     let profile = SensorProfile::from_toml_str(SMOOTHER_PROFILE).unwrap();
-    let r = smoother_runs(&d, &sim, &profile, runs, mode);
+    let r = smoother_runs(&d, &sim, &profile, runs, mode, seeds);
     let (inside, mean) = band(&r.times, &r.nees, runs);
     let (inside_small, mean_small) = band(&r.times, &r.nees_small, runs);
     // The run-mean NEES over tenths of the drive: how it follows the manoeuvres.
@@ -373,21 +342,43 @@ fn check_smoother(seconds: f64, runs: u64, mode: SolveMode, min_inside: Option<f
 
 #[test]
 fn smoother_marginals_nees_within_chi_square_bounds_fast() {
-    check_smoother(120.0, 8, SolveMode::Batch, Some(0.7));
+    check_smoother(120.0, 8, SolveMode::Batch, Some(0.7), SMOOTHER_SEEDS);
 }
 
 #[test]
 fn isam2_marginals_nees_within_chi_square_bounds_fast() {
-    check_smoother(120.0, 8, SolveMode::Incremental, Some(0.7));
+    check_smoother(120.0, 8, SolveMode::Incremental, Some(0.7), SMOOTHER_SEEDS);
 }
 
 #[test]
 #[ignore = "long Monte Carlo (about 3 min): cargo test -p vimu-nav --test consistency -- --ignored smoother"]
 fn smoother_marginals_nees_within_chi_square_bounds_long() {
-    // 88.3 % of the epochs inside the band (±1.2 about 9) with every run's own GNSS noise
-    // (49.9 % while one realization served all runs); the attitude deviations are too small
-    // (docs/nav.md), so the issue's 90 % is not asked of the smoother.
-    check_smoother(600.0, 50, SolveMode::Batch, Some(0.85));
+    // Two independent Monte Carlos: 88.3 % of the epochs inside the band (±1.2 about 9) with
+    // the smoother's seeds, 91.2 % with the EKF's. Each run's slow yaw error is nearly one
+    // draw, so 50 runs pin the share only to a few per cent (docs/nav.md): 85 % is asked of each.
+    check_smoother(600.0, 50, SolveMode::Batch, Some(0.85), SMOOTHER_SEEDS);
+    check_smoother(600.0, 50, SolveMode::Batch, Some(0.85), EKF_SEEDS);
+}
+
+/// A gyro whose one bias is a constant turn-on bias: the model's walk is zero, which the
+/// smoother floors to 1e-10 rad/s/√s, so the bias chain is 10⁵ times stiffer than its prior.
+/// Levenberg-Marquardt factoring by Cholesky stopped short there (position errors twice and
+/// velocity errors four times the marginals' deviations, which were right) and ISAM2 refused
+/// the system as indeterminate; both factor by QR now.
+const TURN_ON_PROFILE: &str = include_str!("profiles/turn-on-only.toml");
+
+#[test]
+fn a_constant_gyro_bias_is_smoothed_to_its_marginals() {
+    let (sim, d) = drive(120.0);
+    let profile = SensorProfile::from_toml_str(TURN_ON_PROFILE).unwrap();
+    for mode in [SolveMode::Batch, SolveMode::Incremental] {
+        let r = smoother_runs(&d, &sim, &profile, 8, mode, SMOOTHER_SEEDS);
+        println!("{mode:?}, constant gyro bias: per axis {}", r.per_axis.means());
+        // Cholesky's stalled solution: 4.0-4.9 for position, 10-17 for velocity.
+        for (a, v) in r.per_axis.values()[..6].iter().enumerate() {
+            assert!((0.5..=1.6).contains(v), "{mode:?}: axis {a}: mean e²/σ² {v}");
+        }
+    }
 }
 
 /// The RTS pass (`ekf-rts`): its solution carries deviations, not the joint covariance, so
