@@ -177,12 +177,8 @@ fn matched_profile(p: &SensorProfile) -> SensorProfile {
     p.accel.noise.rrw_m_s_h_sqrt_h = [0.0; 3];
     p.gyro.turn_on_bias_deg_h = [0.0; 3];
     p.accel.turn_on_bias_mg = [0.0; 3];
-    p.gyro.misalignment_mrad = 0.0;
-    p.gyro.g_sensitivity_deg_h_per_g = 0.0;
-    p.gyro.thermal = None;
-    p.accel.misalignment_mrad = 0.0;
-    p.accel.thermal = None;
-    p.thermal = None;
+    // The lumped model has scale-factor states, none of the other systematic terms.
+    keep_systematic(&mut p, Systematic::ScaleFactor);
     p
 }
 
