@@ -13,7 +13,7 @@ use vimu_io::{Strictness, ValidationConfig};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Input format: vimu, text, kf-gins, imr, npy.
+    /// Input format: vimu, text, kf-gins, imr, npy, xsens_dot, wid_mru (read only).
     #[arg(long)]
     from: String,
     /// Output format: vimu, text, kf-gins, imr, npy.

@@ -8,8 +8,8 @@ use vimu_core::{ImuSeries, IncrementSample, RateSample};
 
 use crate::error::{Error, Result};
 use crate::formats::{
-    ImrHeader, TextImuSpec, read_imr, read_npy, read_text_imu_full, write_imr, write_kfgins_imu, write_npy,
-    write_text_imu_with,
+    ImrHeader, TextImuOptions, TextImuSpec, WID_MRU_RATE_HZ, read_imr, read_npy, read_text_imu_full,
+    read_wid_mru, read_xsens_dot, write_imr, write_kfgins_imu, write_npy, write_text_imu_with,
 };
 use crate::sequence::{ImuFile, ImuKind, read_imu_full, write_imu_with_temperature};
 use crate::validate::{ValidationConfig, ValidationReport};
@@ -28,14 +28,20 @@ pub enum ImuFormat {
     Imr { gyro_scale: f64, accel_scale: f64 },
     /// NumPy `.npy`, (N, 7) rates or (N, 8) increments.
     Npy,
+    /// Movella (Xsens) DOT CSV export; read-only.
+    XsensDot,
+    /// The WID data set's MRU-P export, whose rows are stamped at a nominal `rate_hz` (its
+    /// own time column is wrong); read-only.
+    WidMru { rate_hz: f64 },
 }
 
 impl ImuFormat {
     /// The format names the CLI takes.
-    pub const NAMES: [&'static str; 5] = ["vimu", "text", "kf-gins", "imr", "npy"];
+    pub const NAMES: [&'static str; 7] = ["vimu", "text", "kf-gins", "imr", "npy", "xsens_dot", "wid_mru"];
 
-    /// A format by name; `text` takes its spec (column map and units) from `text`, and `imr`
-    /// gets default scales suited to the output kind (see [`default_imr_scales`]).
+    /// A format by name; `text` takes its spec (column map and units) from `text`, `imr`
+    /// gets default scales suited to the output kind (see [`default_imr_scales`]) and
+    /// `wid_mru` the nominal rate [`WID_MRU_RATE_HZ`].
     pub fn by_name(name: &str, text: Option<TextImuSpec>) -> Result<ImuFormat> {
         Ok(match name {
             "vimu" | "csv" => ImuFormat::Vimu,
@@ -48,6 +54,10 @@ impl ImuFormat {
                 accel_scale: f64::NAN,
             },
             "npy" => ImuFormat::Npy,
+            "xsens_dot" | "xsens-dot" => ImuFormat::XsensDot,
+            "wid_mru" | "wid-mru" => ImuFormat::WidMru {
+                rate_hz: WID_MRU_RATE_HZ,
+            },
             other => {
                 return Err(Error::Options(format!(
                     "unknown IMU format {other:?}; known: {}",
@@ -55,6 +65,35 @@ impl ImuFormat {
                 )));
             }
         })
+    }
+}
+
+impl ImuFormat {
+    /// The format a configuration file names (`format = NAME` with an optional text table, as
+    /// `vimu nav --config`'s `[imu]` and `vimu pair`'s `[lowcost]` write it): the names of
+    /// [`ImuFormat::NAMES`] and `rtklib_car_csv`; a text table (`[TABLE.text]`, `table` naming
+    /// the configuration's table in errors) goes with `text` and only with it.
+    pub fn configured(
+        name: &str,
+        text: Option<&TextImuOptions>,
+        table: &str,
+    ) -> std::result::Result<ImuFormat, String> {
+        match (name, text) {
+            ("text", Some(t)) => Ok(ImuFormat::Text(
+                t.spec().map_err(|e| format!("[{table}.text] {e}"))?,
+            )),
+            ("text", None) => Err(format!(
+                "format \"text\" needs a [{table}.text] table (columns, units)"
+            )),
+            (f, Some(_)) => Err(format!("[{table}.text] goes with format \"text\", not {f:?}")),
+            ("rtklib_car_csv", None) => Ok(ImuFormat::Text(TextImuSpec::rtklib_car_csv())),
+            (f, None) => ImuFormat::by_name(f, None).map_err(|_| {
+                format!(
+                    "IMU format {f:?}: one of {}, rtklib_car_csv",
+                    ImuFormat::NAMES.join(", ")
+                )
+            }),
+        }
     }
 }
 
@@ -91,6 +130,8 @@ pub fn read_any_full(path: &Path, format: &ImuFormat, cfg: &ValidationConfig) ->
         ImuFormat::KfGins => read_text_imu_full(path, &TextImuSpec::kf_gins(), cfg),
         ImuFormat::Imr { .. } => read_imr(path, cfg).map(|(_, s, r)| plain((s, r))),
         ImuFormat::Npy => read_npy(path, cfg).map(plain),
+        ImuFormat::XsensDot => read_xsens_dot(path, cfg).map(plain),
+        ImuFormat::WidMru { rate_hz } => read_wid_mru(path, *rate_hz, cfg).map(plain),
     }
 }
 
@@ -147,8 +188,9 @@ pub fn to_kind(series: &ImuSeries, kind: ImuKind) -> Result<ImuSeries> {
     })
 }
 
-/// Writes a series in any format, converting the kind where the format needs one (KF-GINS:
-/// increments) or where `kind` asks for one.
+/// Writes a series in any writable format, converting the kind where the format needs one
+/// (KF-GINS: increments) or where `kind` asks for one. The device exports (`xsens_dot`,
+/// `wid_mru`) are read-only: an options error.
 pub fn write_any(path: &Path, series: &ImuSeries, format: &ImuFormat, kind: Option<ImuKind>) -> Result<()> {
     write_any_with(path, series, None, format, kind)
 }
@@ -167,19 +209,24 @@ pub fn write_any_with(
         ImuFormat::Text(spec) => spec.columns.kind,
         _ => kind.unwrap_or(ImuKind::of(series)),
     };
-    let s = to_kind(series, kind)?;
+    // Converted in each writer's arm, so that a read-only format is refused before any
+    // conversion can fail for another reason.
+    let s = || to_kind(series, kind);
     match format {
-        ImuFormat::Vimu => write_imu_with_temperature(path, &s, temp_c),
-        ImuFormat::Text(spec) => write_text_imu_with(path, &s, temp_c, spec),
-        ImuFormat::KfGins => match &s {
+        ImuFormat::Vimu => write_imu_with_temperature(path, &s()?, temp_c),
+        ImuFormat::Text(spec) => write_text_imu_with(path, &s()?, temp_c, spec),
+        ImuFormat::KfGins => match &s()? {
             ImuSeries::Increments(v) => write_kfgins_imu(path, v),
             ImuSeries::Rates(_) => Err(Error::Options("KF-GINS files hold increments".into())),
         },
-        ImuFormat::Npy => write_npy(path, &s),
+        ImuFormat::Npy => write_npy(path, &s()?),
+        ImuFormat::XsensDot => Err(read_only("xsens_dot", "Movella DOT")),
+        ImuFormat::WidMru { .. } => Err(read_only("wid_mru", "WID MRU-P")),
         ImuFormat::Imr {
             gyro_scale,
             accel_scale,
         } => {
+            let s = s()?;
             let (dg, da) = default_imr_scales(kind);
             let gs = if gyro_scale.is_finite() { *gyro_scale } else { dg };
             let as_ = if accel_scale.is_finite() { *accel_scale } else { da };
@@ -197,6 +244,13 @@ pub fn write_any_with(
             write_imr(path, &s, &h)
         }
     }
+}
+
+/// The refusal to write a device export: vimu reads these files but makes none.
+fn read_only(name: &str, device: &str) -> Error {
+    Error::Options(format!(
+        "IMU format {name} ({device} export) is read-only; write vimu, text, kf-gins, imr or npy instead"
+    ))
 }
 
 /// The most samples [`resample`] produces.

@@ -105,6 +105,9 @@ pub enum FindingKind {
     AccelInG,
     /// Gyro values too large for rad/s: the data are in degrees.
     GyroInDeg,
+    /// A row that a format's exporter writes where no measurement exists (the all-zero first
+    /// row of a Movella DOT export): dropped, never an error, as it is part of the format.
+    PlaceholderRow,
 }
 
 impl fmt::Display for FindingKind {
@@ -133,6 +136,7 @@ impl FindingKind {
             ConstantChannel => "constant_channel",
             AccelInG => "accel_in_g",
             GyroInDeg => "gyro_in_deg",
+            PlaceholderRow => "placeholder_row",
         }
     }
 }

@@ -4,7 +4,8 @@
 //!   each a folder with `meta.toml`, IMU CSV files, `gnss.csv`, `truth.csv`).
 //! * [`formats`]: readers and writers for files that users bring: generic delimited text
 //!   (optionally gzipped), KF-GINS text files, RTKLIB `.pos`, the SmartPNT layout (NovAtel
-//!   `.imr`, Inertial Explorer truth export, `README.xml`) and NumPy `.npy`.
+//!   `.imr`, Inertial Explorer truth export, `README.xml`), NumPy `.npy`, and the read-only
+//!   device exports of the Movella DOT and of the WID data set's MRU-P.
 //! * [`lidar`]: LiDAR returns (`lidar.csv`) and the known planes of a scene (`planes.csv`).
 //! * [`validate`]: one validation pass (empty files, short rows, non-numbers, non-finite
 //!   values, time order, gaps, jitter, saturation, unit mistakes) with either an error or a

@@ -328,6 +328,52 @@ pub(crate) fn match_header_line(
     })
 }
 
+/// The 0-based field index of each of `names` in the header line `header` (line `ln`), so
+/// that exports with other column selections or orders read alike. Fields are trimmed and
+/// compared without regard to case; a name the header lacks or repeats is a parse error that
+/// names all such names.
+pub(crate) fn columns_by_name<const N: usize>(
+    path: &Path,
+    ln: usize,
+    header: &str,
+    delim: Delimiter,
+    names: [&str; N],
+) -> Result<[usize; N]> {
+    let mut fields = Vec::new();
+    delim.split(header, &mut fields);
+    let at = |name: &str| -> Vec<usize> {
+        (0..fields.len())
+            .filter(|&i| fields[i].eq_ignore_ascii_case(name))
+            .collect()
+    };
+    let found: Vec<Vec<usize>> = names.iter().map(|n| at(n)).collect();
+    let missing: Vec<&str> = (0..N)
+        .filter(|&k| found[k].is_empty())
+        .map(|k| names[k])
+        .collect();
+    if !missing.is_empty() {
+        return Err(Error::parse(
+            path,
+            ln,
+            format!(
+                "header {:?} lacks the column{} {}",
+                truncate(header),
+                if missing.len() > 1 { "s" } else { "" },
+                missing.join(", ")
+            ),
+        ));
+    }
+    let twice: Vec<&str> = (0..N).filter(|&k| found[k].len() > 1).map(|k| names[k]).collect();
+    if !twice.is_empty() {
+        return Err(Error::parse(
+            path,
+            ln,
+            format!("the header names {} more than once", twice.join(", ")),
+        ));
+    }
+    Ok(std::array::from_fn(|k| found[k][0]))
+}
+
 /// A CSV file being written row by row through a buffer into an [`AtomicFile`].
 pub(crate) struct RowWriter {
     file: AtomicFile,

@@ -194,6 +194,13 @@ impl<'a> Checker<'a> {
         self.push(kind, line, what, Action::Kept);
     }
 
+    /// A row left out because its format documents it as no measurement (an exporter's
+    /// placeholder): recorded as dropped, never fatal, since Strict would otherwise refuse
+    /// every file of the format.
+    pub fn note_dropped(&mut self, kind: FindingKind, line: Option<usize>, what: String) {
+        self.push(kind, line, what, Action::Dropped);
+    }
+
     /// An error whatever the strictness.
     pub fn fatal(&self, kind: FindingKind, line: Option<usize>, what: String) -> Error {
         Error::Invalid {

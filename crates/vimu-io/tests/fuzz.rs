@@ -1,6 +1,6 @@
 //! Property-based fuzzing of every parser: arbitrary bytes and mutated valid files must give
-//! `Ok` or a typed error, never a panic. Default budget: 256 cases per property (8 readers
-//! each, both strictness levels); the ignored `_long` variants run 20,000 cases:
+//! `Ok` or a typed error, never a panic. Default budget: 256 cases per property (every
+//! reader, both strictness levels); the ignored `_long` variants run 20,000 cases:
 //! `cargo test -p vimu-io --release --test fuzz -- --ignored`.
 
 mod common;
@@ -29,6 +29,9 @@ fn all_readers(d: &TempDir, bytes: &[u8]) {
         let _ = read_ie_truth(&p, &cfg);
         let _ = read_npy(&p, &cfg);
         let _ = read_imr(&p, &cfg);
+        let _ = read_xsens_dot(&p, &cfg);
+        let _ = read_wid_mru(&p, WID_MRU_RATE_HZ, &cfg);
+        let _ = read_wid_mru_gnss(&p, WID_MRU_RATE_HZ, 3.0, &cfg);
     }
     let _ = read_smartpnt_readme(&p);
     let _ = SequenceMeta::from_toml(&String::from_utf8_lossy(bytes));
@@ -84,6 +87,36 @@ fn seeds() -> Vec<Vec<u8>> {
     let pos = std::fs::read_to_string(real_data("rtklib-car-drive/gnss.pos")).unwrap();
     out.push(pos.lines().take(40).collect::<Vec<_>>().join("\n").into_bytes());
     out.push(full_meta_text().into_bytes());
+    // The device exports, as their exporters write them (the DOT's placeholder first row
+    // and trailing `, `; the MRU's repeated GNSS position).
+    let mut dot = String::from(
+        "sep=,\nPacketCounter,SampleTimeFine,Euler_X,Euler_Y,Euler_Z,Acc_X,Acc_Y,Acc_Z,Gyr_X,Gyr_Y,Gyr_Z,\n",
+    );
+    let mut mru = String::from(
+        "Timestamp,Lat_GNSS,Long_GNSS,Height_GNSS,Acc_X,Acc_Y,Acc_Z,Gyro_X,Gyro_Y,Gyro_Z,Magn_X,Magn_Y,Magn_Z\n",
+    );
+    for k in 0..30u64 {
+        let imu = if k == 0 {
+            "0, 0, 0, 0, 0, 0".to_string()
+        } else {
+            format!(
+                "{}, -0.87, {}, -0.8, -0.58, 0.1",
+                0.7 * (k as f64 * 0.3).sin(),
+                9.68 + 0.01 * k as f64
+            )
+        };
+        // Across the 32-bit wrap of SampleTimeFine.
+        let t = (4_294_900_000 + 8333 * k) % (1 << 32);
+        dot.push_str(&format!("{k}, {t}, -5.2, -0.54, 72.85, {imu}, \n"));
+        let lat = 32.7655346 + 1e-6 * (k / 5) as f64;
+        mru.push_str(&format!(
+            "{}.0,{lat},35.0136362,457.79,-0.07,0.01225,{},0.06,-0.38,0.06,27640.0,13390.0,-33640.0\n",
+            k / 10,
+            1.0 + 0.001 * k as f64
+        ));
+    }
+    out.push(dot.into_bytes());
+    out.push(mru.into_bytes());
     out
 }
 

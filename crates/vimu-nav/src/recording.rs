@@ -9,8 +9,8 @@ use nalgebra::Vector3;
 use serde::Deserialize;
 use vimu_io::convert::{ImuFormat, read_any};
 use vimu_io::formats::{
-    TextImuOptions, TextImuSpec, TextTableSpec, read_ie_truth, read_kfgins_gnss, read_kfgins_truth,
-    read_rtklib_pos, read_text_gnss, read_text_truth,
+    TextImuOptions, TextTableSpec, read_ie_truth, read_kfgins_gnss, read_kfgins_truth, read_rtklib_pos,
+    read_text_gnss, read_text_truth,
 };
 use vimu_io::{GnssFix, TruthSample, ValidationConfig};
 
@@ -116,7 +116,8 @@ fn toml_line(text: &str, e: &toml::de::Error) -> usize {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ImuConfig {
-    /// vimu, text, kf-gins, imr, npy (as `vimu convert --from`) or rtklib_car_csv.
+    /// vimu, text, kf-gins, imr, npy, xsens_dot, wid_mru (as `vimu convert --from`) or
+    /// rtklib_car_csv.
     pub format: String,
     /// The column map and units of `format = "text"`.
     #[serde(default)]
@@ -342,21 +343,7 @@ fn no_text<T>(table: &str, format: &str, text: &Option<T>) -> Result<(), NavErro
 
 /// The IMU file format of an `[imu]` table.
 pub fn imu_format(c: &ImuConfig) -> Result<ImuFormat, NavError> {
-    if c.format == "text" {
-        let spec = needs_text("imu", &c.text)?.spec().map_err(io)?;
-        return Ok(ImuFormat::Text(spec));
-    }
-    no_text("imu", &c.format, &c.text)?;
-    if c.format == "rtklib_car_csv" {
-        return Ok(ImuFormat::Text(TextImuSpec::rtklib_car_csv()));
-    }
-    ImuFormat::by_name(&c.format, None).map_err(|_| {
-        NavError::Input(format!(
-            "IMU format {:?}: one of {}, rtklib_car_csv",
-            c.format,
-            ImuFormat::NAMES.join(", ")
-        ))
-    })
+    ImuFormat::configured(&c.format, c.text.as_ref(), "imu").map_err(NavError::Input)
 }
 
 /// GNSS fixes in the format of a `[gnss]` table.

@@ -6,6 +6,8 @@ pub mod npy;
 pub mod rtklib;
 pub mod smartpnt;
 pub mod table;
+pub mod wid;
+pub mod xsens;
 
 pub use generic::{
     AccelUnit, AngleUnit, Column, ColumnMap, HeaderMode, TextImuOptions, TextImuSpec, TimeInput,
@@ -22,3 +24,5 @@ pub use smartpnt::{
     write_smartpnt_readme,
 };
 pub use table::{TextTableSpec, read_text_gnss, read_text_truth};
+pub use wid::{WID_MRU_RATE_HZ, read_wid_mru, read_wid_mru_gnss};
+pub use xsens::read_xsens_dot;
