@@ -24,6 +24,8 @@ enum Command {
     Convert(cmd::convert::Args),
     /// Smoke pipeline that touches every native piece: MuJoCo, libtorch, GTSAM.
     Demo(cmd::demo::Args),
+    /// A low-cost / reference IMU pair from two recordings: time offset, clock rate, rotation and lever arm estimated, a sequence folder written.
+    Pair(cmd::pair::Args),
     /// Simulate sequences (MuJoCo car or multirotor, paired IMUs, GNSS, truth) from a scenario or a suite.
     Simulate(cmd::simulate::Args),
     /// Train the diffusion model (or a baseline) on paired sequences.
@@ -54,6 +56,7 @@ fn dispatch(command: Command) -> Result<()> {
         Command::Allan(a) => vimu_allan::cli::run(a),
         Command::Convert(a) => cmd::convert::run(a),
         Command::Demo(a) => cmd::demo::run(a),
+        Command::Pair(a) => cmd::pair::run(a),
         Command::Simulate(a) => cmd::simulate::run(a),
         Command::Train(a) => vimu_ml::train::run(a),
         Command::Generate(a) => vimu_ml::generate::run(a),

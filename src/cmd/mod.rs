@@ -2,6 +2,7 @@ pub mod convert;
 pub mod demo;
 pub mod eval;
 pub mod experiment;
+pub mod pair;
 pub mod paper;
 pub mod simulate;
 pub mod survey;
