@@ -1,4 +1,5 @@
-//! `vimu experiment airborne`: the paper's Fig. 7 (`vimu_paper::airborne`).
+//! `vimu experiment airborne`: the paper's Fig. 7 (`vimu_paper::airborne`); `vimu experiment
+//! real`: the study on real pairs (`vimu_real`).
 
 use anyhow::Result;
 use std::path::PathBuf;
@@ -7,6 +8,32 @@ use std::path::PathBuf;
 pub enum Experiment {
     /// Airborne LiDAR mapping with raw, virtual and reference IMU data (the paper's Fig. 7).
     Airborne(AirborneArgs),
+    /// The paper's experiment on real low-cost / reference pairs: leave-one-recording-out
+    /// folds, classical baselines, learned models, Table III and open-loop strapdown errors.
+    Real(RealArgs),
+}
+
+#[derive(clap::Args)]
+pub struct RealArgs {
+    /// Paired sequence folders, vimu pair configurations, or the recordings of a known data
+    /// set (FusionPortableV2 ICM-20948/STIM300 or WID car DOT/MRU-P files), e.g.
+    /// ../shared/data/real/wid-car.
+    #[arg(long)]
+    data: PathBuf,
+    #[arg(long, default_value = "runs/real")]
+    out: PathBuf,
+    /// Small models, one seed, windows every 2 s: within twenty minutes per data set on 2 cores.
+    #[arg(long)]
+    quick: bool,
+    /// The classical methods only.
+    #[arg(long)]
+    no_learned: bool,
+    /// Seeds of the learned models, e.g. 1,2,3 (default: the preset's).
+    #[arg(long, value_delimiter = ',')]
+    seeds: Option<Vec<u64>>,
+    /// Training epochs of the learned models (default: the preset's).
+    #[arg(long)]
+    epochs: Option<usize>,
 }
 
 #[derive(clap::Args)]
@@ -45,6 +72,23 @@ pub fn run(e: Experiment) -> Result<()> {
             vimu_paper::airborne::run(&job, &opts)?;
             println!("{}", std::fs::read_to_string(opts.out.join("airborne.md"))?);
             println!("Report: {}", opts.out.join("report.md").display());
+            Ok(())
+        }
+        Experiment::Real(a) => {
+            let mut opt = if a.quick {
+                vimu_real::StudyOptions::quick()
+            } else {
+                vimu_real::StudyOptions::default()
+            };
+            opt.learned = !a.no_learned;
+            if let Some(s) = a.seeds {
+                opt.seeds = s;
+            }
+            if let Some(e) = a.epochs {
+                opt.epochs = e;
+            }
+            vimu_real::run(&a.data, &a.out, &opt)?;
+            println!("{}", std::fs::read_to_string(a.out.join("report.md"))?);
             Ok(())
         }
     }
