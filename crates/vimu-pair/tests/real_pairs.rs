@@ -10,7 +10,9 @@ use vimu_io::sequence::{ImuRole, Sequence};
 use vimu_pair::{Alignment, PairConfig, build};
 
 fn config(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments/real/pairs").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../experiments/real/pairs")
+        .join(rel)
 }
 
 fn pair(rel: &str) -> (Alignment, Sequence) {
@@ -26,7 +28,10 @@ fn pair(rel: &str) -> (Alignment, Sequence) {
 }
 
 fn angle_between(a: &Alignment, b: &Alignment) -> f64 {
-    (a.rotation * b.rotation.inverse()).scaled_axis().norm().to_degrees()
+    (a.rotation * b.rotation.inverse())
+        .scaled_axis()
+        .norm()
+        .to_degrees()
 }
 
 #[test]
@@ -38,13 +43,23 @@ fn two_drives_of_the_wid_car_give_one_rig() {
     assert!(a.time_offset_s.std < 1e-3 && b.time_offset_s.std < 1e-3);
     // One rig: the DOT is turned about -94.5 deg in yaw and -1.8 deg in roll from the MRU-P.
     assert!(angle_between(&a, &b) < 0.5, "{} deg apart", angle_between(&a, &b));
-    assert!((a.rotation_rpy_deg[2] + 94.5).abs() < 1.5, "{:?}", a.rotation_rpy_deg);
+    assert!(
+        (a.rotation_rpy_deg[2] + 94.5).abs() < 1.5,
+        "{:?}",
+        a.rotation_rpy_deg
+    );
     for k in 0..3 {
         let (la, lb) = (a.lever_arm_m[k].value, b.lever_arm_m[k].value);
         assert!((la - lb).abs() < 0.02, "lever arm axis {k}: {la} and {lb}");
         // The DOT's gyro offset repeats between power-ons to a few hundredths of a deg/s.
-        let (ga, gb) = (a.gyro_offset_rad_s[k].to_degrees(), b.gyro_offset_rad_s[k].to_degrees());
-        assert!((ga - gb).abs() < 0.05, "gyro offset axis {k}: {ga} and {gb} deg/s");
+        let (ga, gb) = (
+            a.gyro_offset_rad_s[k].to_degrees(),
+            b.gyro_offset_rad_s[k].to_degrees(),
+        );
+        assert!(
+            (ga - gb).abs() < 0.05,
+            "gyro offset axis {k}: {ga} and {gb} deg/s"
+        );
     }
     // The MRU-P rows are 100 Hz to within tens of ppm of the DOT's clock.
     assert!(a.clock_rate_ppm.value.abs() < 50.0 && b.clock_rate_ppm.value.abs() < 50.0);
@@ -73,5 +88,9 @@ fn two_handheld_recordings_of_fusionportable_give_one_rig() {
     assert!(angle_between(&a, &b) < 0.2, "{} deg apart", angle_between(&a, &b));
     let lc = seq.read_imu(ImuRole::Lowcost).unwrap().unwrap();
     let rf = seq.read_imu(ImuRole::Reference).unwrap().unwrap();
-    assert_eq!(lc.times(), rf.times(), "the reference is written on the low-cost stamps");
+    assert_eq!(
+        lc.times(),
+        rf.times(),
+        "the reference is written on the low-cost stamps"
+    );
 }
