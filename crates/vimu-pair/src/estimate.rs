@@ -21,7 +21,7 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
 use serde::Serialize;
-use vimu_core::attitude::{quat_from_rotvec, rotvec_from_quat, skew};
+use vimu_core::attitude::{rotvec_from_quat, skew};
 
 use crate::config::{AlignOptions, ClockMode, LeverArmMode, RateMode, RotationFrom};
 use crate::error::PairError;
@@ -817,10 +817,4 @@ fn residual_rms(
     }
     let n = pts.len().max(1) as f64;
     ((g / n).map(f64::sqrt).into(), (a / n).map(f64::sqrt).into())
-}
-
-/// The rotation that a rotation vector (rad) makes, as a matrix: for tests and callers that
-/// build pairs.
-pub fn rotation_from_rotvec(v: Vector3<f64>) -> Rotation3<f64> {
-    quat_from_rotvec(&v).to_rotation_matrix()
 }
