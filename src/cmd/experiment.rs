@@ -34,6 +34,10 @@ pub struct RealArgs {
     /// Training epochs of the learned models (default: the preset's).
     #[arg(long)]
     epochs: Option<usize>,
+    /// A trained run to fine-tune in every fold beside training from scratch (the paper's
+    /// route), e.g. `vimu paper`'s RUN/model, pre-trained on simulated pairs.
+    #[arg(long, value_name = "RUN")]
+    pretrained: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -87,6 +91,7 @@ pub fn run(e: Experiment) -> Result<()> {
             if let Some(e) = a.epochs {
                 opt.epochs = e;
             }
+            opt.pretrained = a.pretrained;
             vimu_real::run(&a.data, &a.out, &opt)?;
             println!("{}", std::fs::read_to_string(a.out.join("report.md"))?);
             Ok(())

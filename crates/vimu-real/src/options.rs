@@ -20,6 +20,9 @@ pub struct StudyOptions {
     pub max_windows_per_epoch: usize,
     /// DDIM steps of the diffusion model's sampler.
     pub ddim_steps: usize,
+    /// A trained run (`vimu train`, or `vimu paper`'s RUN/model) to fine-tune in every fold
+    /// beside training from scratch: the paper's route, pre-trained on simulated pairs.
+    pub pretrained: Option<std::path::PathBuf>,
 }
 
 impl Default for StudyOptions {
@@ -33,6 +36,7 @@ impl Default for StudyOptions {
             channels: 32,
             max_windows_per_epoch: 0,
             ddim_steps: 20,
+            pretrained: None,
         }
     }
 }

@@ -142,7 +142,12 @@ fn cell(f: &Family, get: impl Fn(&Pooled) -> f64, digits: usize) -> String {
 }
 
 const CLASSICAL_BASELINES: [&str; 6] = ["raw", "offset", "static", "affine", "fir_causal", "fir_centred"];
-const LEARNED: [&str; 2] = ["deterministic", "diffusion"];
+const LEARNED: [&str; 4] = [
+    "deterministic",
+    "diffusion",
+    "deterministic_pretrained",
+    "diffusion_pretrained",
+];
 
 /// Writes `table3.md`, `windows.md`, `folds.md`, `pooled.json`, `figures/` and `report.md`.
 pub fn write(
@@ -233,12 +238,16 @@ pub fn write(
         "# Real pairs: leave-one-recording-out study\n\n{} recordings ({}), {secs:.0} s in all; each is the \
          test of one fold, the next one that fold's validation recording. Errors are against the \
          reference moved into the low-cost IMU's axes and site. Learned models: {} seed(s), {} epochs, \
-         C = {}, trained on the training recordings less the validation one.\n",
+         C = {}, trained on the training recordings less the validation one{}.\n",
         seqs.len(),
         names.join(", "),
         opt.seeds.len(),
         opt.epochs,
-        opt.channels
+        opt.channels,
+        opt.pretrained.as_ref().map_or(String::new(), |p| format!(
+            "; `_pretrained`: fine-tuned from `{}` with its network and window, statistics refitted",
+            p.display()
+        ))
     );
     let _ = writeln!(
         r,

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use vimu_model::config::{Geometry, Method, parse_device};
 use vimu_model::data::PairedSequence;
-use vimu_model::{Config, Generator, TrainData, TrainOptions};
+use vimu_model::{Checkpoint, Config, Generator, TrainData, TrainOptions};
 
 use crate::error::RealError;
 use crate::layout::{Source, source};
@@ -24,14 +24,20 @@ pub use crate::report::{FoldResult, Pooled, pool};
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum StudyMethod {
     Classical(Classical),
-    Learned(Method, u64),
+    /// A learned model of one seed, trained from scratch or fine-tuned from the study's
+    /// pre-trained run.
+    Learned {
+        method: Method,
+        seed: u64,
+        pretrained: bool,
+    },
 }
 
 impl StudyMethod {
     pub fn name(&self) -> String {
         match self {
             StudyMethod::Classical(c) => c.name().to_string(),
-            StudyMethod::Learned(m, seed) => format!("{}-seed{seed}", learned_name(*m)),
+            StudyMethod::Learned { seed, .. } => format!("{}-seed{seed}", self.family()),
         }
     }
 
@@ -39,7 +45,15 @@ impl StudyMethod {
     pub fn family(&self) -> String {
         match self {
             StudyMethod::Classical(c) => c.name().to_string(),
-            StudyMethod::Learned(m, _) => learned_name(*m).to_string(),
+            StudyMethod::Learned {
+                method, pretrained, ..
+            } => {
+                format!(
+                    "{}{}",
+                    learned_name(*method),
+                    if *pretrained { "_pretrained" } else { "" }
+                )
+            }
         }
     }
 }
@@ -77,10 +91,26 @@ pub fn run(data: &Path, out: &Path, opt: &StudyOptions) -> Result<Vec<FoldResult
         .map(|d| PairedSequence::load_as(d, Geometry::Lowcost))
         .collect::<Result<_, _>>()?;
     let mut methods: Vec<StudyMethod> = CLASSICAL.iter().map(|&c| StudyMethod::Classical(c)).collect();
+    let init = match &opt.pretrained {
+        Some(p) => Some(Checkpoint::read(p)?),
+        None => None,
+    };
     if opt.learned {
         for &seed in &opt.seeds {
-            methods.push(StudyMethod::Learned(Method::Deterministic, seed));
-            methods.push(StudyMethod::Learned(Method::Diffusion, seed));
+            for method in [Method::Deterministic, Method::Diffusion] {
+                methods.push(StudyMethod::Learned {
+                    method,
+                    seed,
+                    pretrained: false,
+                });
+            }
+            if let Some(ic) = &init {
+                methods.push(StudyMethod::Learned {
+                    method: ic.config.method,
+                    seed,
+                    pretrained: true,
+                });
+            }
         }
     }
     let mut results = Vec::new();
@@ -111,15 +141,17 @@ pub fn run(data: &Path, out: &Path, opt: &StudyOptions) -> Result<Vec<FoldResult
                     };
                     (f.apply(&test.cond), note)
                 }
-                StudyMethod::Learned(method, seed) => learned(
-                    *method,
-                    *seed,
-                    &train,
-                    val,
-                    &dirs[k],
-                    &fold_dir,
+                StudyMethod::Learned { .. } => learned(
+                    m,
+                    init.as_ref().map(|c| &c.config),
+                    &Fold {
+                        train: &train,
+                        val,
+                        test_dir: &dirs[k],
+                        dir: &fold_dir,
+                        samples: test.cond.len(),
+                    },
                     opt,
-                    test.cond.len(),
                 )?,
             };
             let r = score(test, m, rows, note, opt);
@@ -179,24 +211,43 @@ fn score(
     }
 }
 
-/// Trains `method` on the fold's training recordings less the validation one, and returns
-/// its virtual IMU of the test recording.
-#[allow(clippy::too_many_arguments)]
+/// One fold as a learned model sees it.
+struct Fold<'a> {
+    train: &'a [&'a PairedSequence],
+    val: &'a PairedSequence,
+    test_dir: &'a Path,
+    dir: &'a Path,
+    /// Samples of the test recording.
+    samples: usize,
+}
+
+/// Trains `m` on the fold's training recordings less the validation one (a fine-tuned one
+/// from the study's pre-trained run, with that run's network, schedule and window and the
+/// statistics refitted to these sensors), and returns its virtual IMU of the test recording.
 fn learned(
-    method: Method,
-    seed: u64,
-    train: &[&PairedSequence],
-    val: &PairedSequence,
-    test_dir: &Path,
-    fold_dir: &Path,
+    m: &StudyMethod,
+    init: Option<&Config>,
+    fold: &Fold,
     opt: &StudyOptions,
-    n: usize,
 ) -> Result<(Vec<Row>, String), RealError> {
-    let mut cfg = Config {
+    let &StudyMethod::Learned {
         method,
-        ..Config::default()
+        seed,
+        pretrained,
+    } = m
+    else {
+        return Err(RealError::Input(format!("{} is not a learned method", m.name())));
     };
-    cfg.net.channels = opt.channels;
+    let mut cfg = match (pretrained, init) {
+        (true, Some(c)) => c.clone(),
+        _ => Config {
+            method,
+            ..Config::default()
+        },
+    };
+    if !pretrained {
+        cfg.net.channels = opt.channels;
+    }
     cfg.train.epochs = opt.epochs;
     cfg.train.seed = seed;
     cfg.train.max_windows_per_epoch = opt.max_windows_per_epoch;
@@ -204,6 +255,7 @@ fn learned(
     cfg.sample.samples = 1;
     cfg.sample.seed = seed;
     cfg.validate()?;
+    let (train, val, n) = (fold.train, fold.val, fold.samples);
     let data = TrainData {
         train: train
             .iter()
@@ -213,13 +265,17 @@ fn learned(
         val: vec![val.clone()],
         geometry: Geometry::Lowcost,
     };
-    let run = fold_dir.join(format!("{}-seed{seed}", learned_name(method)));
+    let run = fold.dir.join(m.name());
     let mut topt = TrainOptions::new(&run);
     topt.device = parse_device("cpu")?;
+    if pretrained {
+        topt.init = opt.pretrained.clone();
+        topt.refit_norm = true;
+    }
     let summary = vimu_model::train(&cfg, &data, &topt)?;
     let gen_ = Generator::load(&run, parse_device("cpu")?, true)?;
     let virt = run.join("imu_virtual.csv");
-    vimu_model::generate(&gen_, test_dir, &virt, &gen_.ckpt.config.sample, false)?;
+    vimu_model::generate(&gen_, fold.test_dir, &virt, &gen_.ckpt.config.sample, false)?;
     let rows: Vec<Row> = vimu_io::read_imu(&virt)?
         .to_rates()
         .iter()

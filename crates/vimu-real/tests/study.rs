@@ -79,5 +79,23 @@ fn folds_score_every_method_the_oracle_bounds_the_constants_and_a_rerun_resumes(
         res.iter().map(key).collect::<Vec<_>>(),
         again.iter().map(key).collect::<Vec<_>>()
     );
+    // The paper's route: a trained run (here one of this study's own) fine-tuned in every
+    // fold beside training from scratch.
+    let pre = StudyOptions {
+        pretrained: Some(out.join("study/folds/trial06/diffusion-seed1")),
+        ..tiny()
+    };
+    let ft = run(&three, &out.join("finetuned"), &pre).expect("fine-tunes");
+    assert_eq!(ft.len(), 3 * 10);
+    let tuned = ft
+        .iter()
+        .filter(|r| r.family == "diffusion_pretrained")
+        .collect::<Vec<_>>();
+    assert_eq!(tuned.len(), 3);
+    assert!(
+        tuned
+            .iter()
+            .all(|r| r.samples > 0 && r.rmse.iter().all(|v| v.is_finite()))
+    );
     let _ = std::fs::remove_dir_all(&out);
 }
